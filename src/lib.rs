@@ -6,6 +6,7 @@
 //!
 
 pub mod model;
+pub mod plan;
 
 /// The reference 7-brick structure (`datasets/structures/reference-7.yaml`), the embedded
 /// default of the main command.

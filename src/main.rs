@@ -6,8 +6,10 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use anyhow::Context;
+use clap::ValueEnum;
 use clap::{Parser, Subcommand};
-use duplo_batch::model::{Catalog, CatalogError};
+use duplo_batch::model::{Catalog, CatalogError, SpecError, TargetSpec};
+use duplo_batch::plan::{self, GraspMode, PlanConfig, PlanReport, Stability};
 
 #[derive(Parser)]
 #[command(
@@ -30,6 +32,79 @@ struct Cli {
 enum Command {
     /// List the brick types of the catalog.
     Catalog,
+    /// Plan an assembly order for a target spec (or every spec in a folder).
+    Plan(PlanArgs),
+}
+
+#[derive(clap::Args)]
+struct PlanArgs {
+    /// Target spec (YAML), or a folder of specs (searched recursively). Default: the embedded
+    /// reference 7-brick structure.
+    spec: Option<PathBuf>,
+    #[arg(long, value_enum, default_value_t = Format::Text)]
+    format: Format,
+    /// Finger width along the brick's side, in studs.
+    #[arg(long, default_value_t = 2)]
+    finger_width: u32,
+    /// Finger depth outward from the brick's side, in studs.
+    #[arg(long, default_value_t = 1)]
+    finger_depth: u32,
+    /// Largest subassembly, in bricks (1: no subassemblies).
+    #[arg(long, default_value_t = 3, value_parser = clap::value_parser!(u32).range(1..=8))]
+    max_unit: u32,
+    /// `long`: long-side grasps only; `all`: also short-side grasps that fit the opening.
+    #[arg(long, value_enum, default_value_t = GraspArg::Long)]
+    grasps: GraspArg,
+    /// Gripper opening for short-side grasps, in millimetres.
+    #[arg(long, default_value_t = 85.0)]
+    max_opening: f64,
+    /// Which footprints carry a press.
+    #[arg(long, value_enum, default_value_t = StabilityArg::GroundHull)]
+    stability: StabilityArg,
+    /// Give up after this many search states.
+    #[arg(long, default_value_t = 5_000_000)]
+    max_states: u64,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum Format {
+    Text,
+    Json,
+    Yaml,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum GraspArg {
+    Long,
+    All,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum StabilityArg {
+    GroundHull,
+    FootprintHull,
+    Off,
+}
+
+impl PlanArgs {
+    fn config(&self) -> PlanConfig {
+        PlanConfig {
+            finger_width: self.finger_width,
+            finger_depth: self.finger_depth,
+            max_unit: self.max_unit as usize,
+            grasps: match self.grasps {
+                GraspArg::Long => GraspMode::Long,
+                GraspArg::All => GraspMode::All,
+            },
+            max_opening_m: self.max_opening / 1000.0,
+            stability: match self.stability {
+                StabilityArg::GroundHull => Stability::GroundHull,
+                StabilityArg::FootprintHull => Stability::FootprintHull,
+                StabilityArg::Off => Stability::Off,
+            },
+            max_states: self.max_states,
+        }
+    }
 }
 
 /// An error already turned into its exit code.
@@ -52,7 +127,7 @@ impl<E: Into<anyhow::Error>> From<E> for Failure {
 fn exit_code(error: &anyhow::Error) -> u8 {
     let bad_input = error
         .chain()
-        .any(|e| e.is::<CatalogError>() || e.is::<duplo_batch::model::SpecError>());
+        .any(|e| e.is::<CatalogError>() || e.is::<SpecError>());
     if bad_input { 2 } else { 1 }
 }
 
@@ -71,6 +146,7 @@ fn run(cli: Cli) -> Result<ExitCode, Failure> {
     let catalog = load_catalog(cli.catalog.as_deref())?;
     match cli.command {
         Command::Catalog => cmd_catalog(&catalog),
+        Command::Plan(args) => cmd_plan(&args, &catalog),
     }
 }
 
@@ -103,4 +179,167 @@ fn cmd_catalog(catalog: &Catalog) -> Result<ExitCode, Failure> {
         );
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// Exit code of a plan: 0 feasible, 3 infeasible, 1 no verdict within the search limit.
+fn plan_exit(report: &PlanReport) -> u8 {
+    match report.status {
+        "feasible" => 0,
+        "infeasible" => 3,
+        _ => 1,
+    }
+}
+
+fn read_spec(path: &std::path::Path, catalog: &Catalog) -> Result<TargetSpec, Failure> {
+    let text = std::fs::read_to_string(path)
+        .with_context(|| format!("{}: cannot read", path.display()))?;
+    TargetSpec::from_yaml(&text, catalog)
+        .with_context(|| path.display().to_string())
+        .map_err(Failure::from)
+}
+
+fn cmd_plan(args: &PlanArgs, catalog: &Catalog) -> Result<ExitCode, Failure> {
+    let config = args.config();
+    let spec = match &args.spec {
+        Some(path) if path.is_dir() => return plan_folder(path, args, &config, catalog),
+        Some(path) => read_spec(path, catalog)?,
+        None => TargetSpec::from_yaml(duplo_batch::REFERENCE_7_YAML, catalog)
+            .context("embedded reference-7.yaml")?,
+    };
+    let report = plan::plan(&spec, &config);
+    match args.format {
+        Format::Text => print!("{}", report.to_text()),
+        Format::Json => println!("{}", report.to_json()),
+        Format::Yaml => print!("{}", report.to_yaml()),
+    }
+    Ok(ExitCode::from(plan_exit(&report)))
+}
+
+/// Every `.yaml`/`.yml` file under `dir`, sorted.
+fn spec_files(dir: &std::path::Path) -> Result<Vec<PathBuf>, Failure> {
+    let mut out = Vec::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        for entry in
+            std::fs::read_dir(&d).with_context(|| format!("{}: cannot list", d.display()))?
+        {
+            let path = entry
+                .with_context(|| format!("{}: cannot list", d.display()))?
+                .path();
+            if path.is_dir() {
+                stack.push(path);
+            } else if matches!(
+                path.extension().and_then(|e| e.to_str()),
+                Some("yaml" | "yml")
+            ) {
+                out.push(path);
+            }
+        }
+    }
+    out.sort();
+    Ok(out)
+}
+
+#[derive(Default)]
+struct FolderTally {
+    feasible: usize,
+    with_units: usize,
+    infeasible: usize,
+    no_verdict: usize,
+    bad: usize,
+}
+
+impl FolderTally {
+    fn total(&self) -> usize {
+        self.feasible + self.infeasible + self.no_verdict + self.bad
+    }
+
+    fn line(&self) -> String {
+        format!(
+            "{} specs: {} feasible ({} with a subassembly), {} infeasible, {} without verdict, {} bad input",
+            self.total(),
+            self.feasible,
+            self.with_units,
+            self.infeasible,
+            self.no_verdict,
+            self.bad
+        )
+    }
+}
+
+/// `plan DIR`: a one-line verdict per spec, then counts per folder and in all.
+fn plan_folder(
+    dir: &std::path::Path,
+    args: &PlanArgs,
+    config: &PlanConfig,
+    catalog: &Catalog,
+) -> Result<ExitCode, Failure> {
+    let files = spec_files(dir)?;
+    let mut total = FolderTally::default();
+    let mut by_folder: std::collections::BTreeMap<PathBuf, FolderTally> = Default::default();
+    let mut json_lines = Vec::new();
+    for path in &files {
+        let folder = by_folder
+            .entry(path.parent().unwrap_or(dir).to_path_buf())
+            .or_default();
+        let verdict = match read_spec(path, catalog) {
+            Err(f) => {
+                folder.bad += 1;
+                total.bad += 1;
+                format!("bad input: {:#}", f.error)
+            }
+            Ok(spec) => {
+                let report = plan::plan(&spec, config);
+                let tally = |t: &mut FolderTally| match report.status {
+                    "feasible" => {
+                        t.feasible += 1;
+                        t.with_units += usize::from(report.units > 0);
+                    }
+                    "infeasible" => t.infeasible += 1,
+                    _ => t.no_verdict += 1,
+                };
+                tally(folder);
+                tally(&mut total);
+                if matches!(args.format, Format::Json) {
+                    json_lines.push(
+                        serde_json::json!({"spec": path.display().to_string(), "plan": report}),
+                    );
+                }
+                match report.status {
+                    "feasible" => format!(
+                        "feasible, {} steps, {} with a subassembly",
+                        report.steps.len(),
+                        report.units
+                    ),
+                    status => format!("{status}, stuck with {} bricks", report.stuck.len()),
+                }
+            }
+        };
+        if !matches!(args.format, Format::Json) {
+            println!("{}: {verdict}", path.display());
+        }
+    }
+    if matches!(args.format, Format::Json) {
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&json_lines).context("serialising plans")?
+        );
+    } else {
+        if by_folder.len() > 1 {
+            for (folder, tally) in &by_folder {
+                println!("{}: {}", folder.display(), tally.line());
+            }
+        }
+        println!("total: {}", total.line());
+    }
+    let code = if total.bad > 0 {
+        2
+    } else if total.no_verdict > 0 {
+        1
+    } else if total.infeasible > 0 {
+        3
+    } else {
+        0
+    };
+    Ok(ExitCode::from(code))
 }
