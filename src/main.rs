@@ -34,6 +34,38 @@ enum Command {
     Catalog,
     /// Plan an assembly order for a target spec (or every spec in a folder).
     Plan(PlanArgs),
+    /// Write target specs: random ones in the character of a benchmark tier, or one large
+    /// structure of a family.
+    Structures(StructuresArgs),
+}
+
+#[derive(clap::Args)]
+struct StructuresArgs {
+    /// Benchmark tier (1: 2 bricks; 2: 3; 3: 4-7, multi-layer; 4: 6-12, dense).
+    #[arg(long, conflicts_with = "family", required_unless_present = "family",
+          value_parser = clap::value_parser!(u32).range(1..=4))]
+    tier: Option<u32>,
+    /// How many specs of the tier.
+    #[arg(long, default_value_t = 30)]
+    count: usize,
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// A large structure instead: wall, pyramid or tower.
+    #[arg(long, value_enum)]
+    family: Option<FamilyArg>,
+    /// Bricks in the family structure.
+    #[arg(long, default_value_t = 100)]
+    bricks: usize,
+    /// Output folder.
+    #[arg(short, long)]
+    output: PathBuf,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum FamilyArg {
+    Wall,
+    Pyramid,
+    Tower,
 }
 
 #[derive(clap::Args)]
@@ -107,6 +139,26 @@ impl PlanArgs {
     }
 }
 
+/// Write to stdout; a reader that went away (`| head`) ends the program quietly, as `cat` does.
+fn write_stdout(args: std::fmt::Arguments) {
+    use std::io::Write;
+    if let Err(e) = std::io::stdout().lock().write_fmt(args) {
+        if e.kind() == std::io::ErrorKind::BrokenPipe {
+            std::process::exit(0);
+        }
+        eprintln!("error: cannot write to stdout: {e}");
+        std::process::exit(1);
+    }
+}
+
+macro_rules! say {
+    ($($arg:tt)*) => { write_stdout(format_args!($($arg)*)) };
+}
+
+macro_rules! sayln {
+    ($($arg:tt)*) => { write_stdout(format_args!("{}\n", format_args!($($arg)*))) };
+}
+
 /// An error already turned into its exit code.
 struct Failure {
     code: u8,
@@ -147,6 +199,7 @@ fn run(cli: Cli) -> Result<ExitCode, Failure> {
     match cli.command {
         Command::Catalog => cmd_catalog(&catalog),
         Command::Plan(args) => cmd_plan(&args, &catalog),
+        Command::Structures(args) => cmd_structures(&args, &catalog),
     }
 }
 
@@ -164,12 +217,15 @@ fn load_catalog(path: Option<&std::path::Path>) -> Result<Catalog, Failure> {
 }
 
 fn cmd_catalog(catalog: &Catalog) -> Result<ExitCode, Failure> {
-    println!(
+    sayln!(
         "{:<12} {:>7} {:>9} {:>8}  colours",
-        "type", "studs", "height_m", "mass_kg"
+        "type",
+        "studs",
+        "height_m",
+        "mass_kg"
     );
     for t in catalog.types() {
-        println!(
+        sayln!(
             "{:<12} {:>7} {:>9} {:>8}  {}",
             t.name,
             format!("{}x{}", t.studs[0], t.studs[1]),
@@ -208,9 +264,9 @@ fn cmd_plan(args: &PlanArgs, catalog: &Catalog) -> Result<ExitCode, Failure> {
     };
     let report = plan::plan(&spec, &config);
     match args.format {
-        Format::Text => print!("{}", report.to_text()),
-        Format::Json => println!("{}", report.to_json()),
-        Format::Yaml => print!("{}", report.to_yaml()),
+        Format::Text => say!("{}", report.to_text()),
+        Format::Json => sayln!("{}", report.to_json()),
+        Format::Yaml => say!("{}", report.to_yaml()),
     }
     Ok(ExitCode::from(plan_exit(&report)))
 }
@@ -316,21 +372,21 @@ fn plan_folder(
             }
         };
         if !matches!(args.format, Format::Json) {
-            println!("{}: {verdict}", path.display());
+            sayln!("{}: {verdict}", path.display());
         }
     }
     if matches!(args.format, Format::Json) {
-        println!(
+        sayln!(
             "{}",
             serde_json::to_string_pretty(&json_lines).context("serialising plans")?
         );
     } else {
         if by_folder.len() > 1 {
             for (folder, tally) in &by_folder {
-                println!("{}: {}", folder.display(), tally.line());
+                sayln!("{}: {}", folder.display(), tally.line());
             }
         }
-        println!("total: {}", total.line());
+        sayln!("total: {}", total.line());
     }
     let code = if total.bad > 0 {
         2
@@ -342,4 +398,40 @@ fn plan_folder(
         0
     };
     Ok(ExitCode::from(code))
+}
+
+/// Write `text` to `path` through a temporary name, renamed when complete.
+fn write_atomically(path: &std::path::Path, text: &str) -> Result<(), Failure> {
+    let tmp = path.with_extension("yaml.tmp");
+    std::fs::write(&tmp, text).with_context(|| format!("{}: cannot write", tmp.display()))?;
+    std::fs::rename(&tmp, path).with_context(|| format!("{}: cannot rename", path.display()))?;
+    Ok(())
+}
+
+fn cmd_structures(args: &StructuresArgs, catalog: &Catalog) -> Result<ExitCode, Failure> {
+    use duplo_batch::plan::generate::{self, Family};
+    std::fs::create_dir_all(&args.output)
+        .with_context(|| format!("{}: cannot create", args.output.display()))?;
+    let named: Vec<(String, TargetSpec)> = match (args.tier, args.family) {
+        (Some(tier), _) => generate::tier_structures(tier, args.count, args.seed, catalog)?
+            .into_iter()
+            .enumerate()
+            .map(|(i, spec)| (format!("task_{:03}.yaml", i + 1), spec))
+            .collect(),
+        (None, Some(family)) => {
+            let family = match family {
+                FamilyArg::Wall => Family::Wall,
+                FamilyArg::Pyramid => Family::Pyramid,
+                FamilyArg::Tower => Family::Tower,
+            };
+            let spec = generate::family_structure(family, args.bricks, catalog)?;
+            vec![(format!("{}-{}.yaml", family.name(), args.bricks), spec)]
+        }
+        (None, None) => unreachable!("clap requires --tier or --family"),
+    };
+    for (name, spec) in &named {
+        write_atomically(&args.output.join(name), &spec.to_reference_yaml())?;
+    }
+    eprintln!("wrote {} specs to {}", named.len(), args.output.display());
+    Ok(ExitCode::SUCCESS)
 }

@@ -7,5 +7,5 @@ pub mod structure;
 pub mod yaml;
 
 pub use catalog::{BrickType, Catalog, CatalogError};
-pub use spec::{SpecBrick, SpecError, TargetSpec};
+pub use spec::{LatticeBrick, SpecBrick, SpecError, TargetSpec};
 pub use structure::{Footprint, Placement, Structure};

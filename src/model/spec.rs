@@ -130,7 +130,65 @@ struct Block {
     rpy_deg: [f64; 3],
 }
 
+/// A brick given directly on the lattice (for generators).
+#[derive(Debug, Clone, PartialEq)]
+pub struct LatticeBrick {
+    pub name: String,
+    pub type_name: String,
+    pub color: String,
+    /// 0, 90, 180 or 270.
+    pub yaw_deg: u32,
+    /// The footprint's minimum cell.
+    pub min: [i32; 2],
+    pub layer: u32,
+}
+
 impl TargetSpec {
+    /// A spec from bricks already on the lattice, checked like a parsed one.
+    pub fn from_lattice(
+        bricks: Vec<LatticeBrick>,
+        lattice_origin_m: [f64; 2],
+        catalog: &Catalog,
+    ) -> Result<TargetSpec, SpecError> {
+        if bricks.is_empty() {
+            return Err(SpecError::Empty);
+        }
+        let mut out = Vec::with_capacity(bricks.len());
+        for b in bricks {
+            let block = Block {
+                name: b.name.clone(),
+                type_name: b.type_name.clone(),
+                color: b.color.clone(),
+                pos_m: [0.0; 3],
+                rpy_deg: [0.0, 0.0, b.yaw_deg as f64],
+            };
+            let brick_type = check_type_and_color(&block, catalog)?;
+            let yaw_deg = snap_orientation(&block)?;
+            out.push(SpecBrick {
+                name: b.name,
+                type_name: b.type_name,
+                color: b.color,
+                studs: brick_type.studs,
+                yaw_deg,
+                footprint: Footprint {
+                    min: b.min,
+                    size: footprint_size(brick_type.studs, yaw_deg),
+                },
+                layer: b.layer,
+                height_m: brick_type.height_m,
+            });
+        }
+        check_unique_names(out.iter().map(|b| b.name.as_str()))?;
+        let spec = TargetSpec {
+            lattice_origin_m,
+            stud_pitch_m: catalog.stud_pitch_m,
+            layer_height_m: catalog.layer_height_m,
+            bricks: out,
+        };
+        spec.check_structure()?;
+        Ok(spec)
+    }
+
     /// Read a spec in either format and validate it against `catalog`.
     pub fn from_yaml(text: &str, catalog: &Catalog) -> Result<TargetSpec, SpecError> {
         let doc: RawDoc = parse_yaml(text)?;
@@ -154,7 +212,7 @@ impl TargetSpec {
     }
 
     fn from_blocks(blocks: Vec<Block>, catalog: &Catalog) -> Result<TargetSpec, SpecError> {
-        check_unique_names(&blocks)?;
+        check_unique_names(blocks.iter().map(|b| b.name.as_str()))?;
         let pitch = catalog.stud_pitch_m;
         let mut typed = Vec::with_capacity(blocks.len());
         for block in &blocks {
@@ -352,12 +410,12 @@ fn block_from_v1(index: usize, raw: RawBlock) -> Result<Block, SpecError> {
     })
 }
 
-fn check_unique_names(blocks: &[Block]) -> Result<(), SpecError> {
+fn check_unique_names<'a>(names: impl IntoIterator<Item = &'a str>) -> Result<(), SpecError> {
     let mut seen = std::collections::HashSet::new();
-    for b in blocks {
-        if !seen.insert(b.name.as_str()) {
+    for name in names {
+        if !seen.insert(name) {
             return Err(SpecError::DuplicateName {
-                brick: b.name.clone(),
+                brick: name.to_string(),
             });
         }
     }

@@ -17,6 +17,7 @@
 //! 6. Backtracking; with nothing left to try, the structure is infeasible.
 
 mod bitset;
+pub mod generate;
 pub mod geometry;
 mod problem;
 pub mod report;

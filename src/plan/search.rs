@@ -66,6 +66,8 @@ pub(crate) struct Search<'p> {
     base_layer: u32,
     max_unit: usize,
     present: BrickSet,
+    /// The bricks this search plans (all of S, or a unit's members).
+    universe: BrickSet,
     remaining: usize,
     covered: Vec<u32>,
     hulls: Vec<Vec<Point>>,
@@ -114,6 +116,7 @@ impl<'p> Search<'p> {
             config,
             base_layer,
             max_unit,
+            universe: present.clone(),
             present,
             remaining: universe.len(),
             covered,
@@ -251,7 +254,9 @@ impl<'p> Search<'p> {
         for &b in members {
             self.present.remove(b);
             for &x in self.problem.ids(&self.problem.bricks[b].over) {
-                self.covered[x as usize] -= 1;
+                if self.universe.contains(x as usize) {
+                    self.covered[x as usize] -= 1;
+                }
             }
         }
         self.remaining -= members.len();
@@ -267,7 +272,9 @@ impl<'p> Search<'p> {
         for &b in members {
             self.present.insert(b);
             for &x in self.problem.ids(&self.problem.bricks[b].over) {
-                self.covered[x as usize] += 1;
+                if self.universe.contains(x as usize) {
+                    self.covered[x as usize] += 1;
+                }
             }
         }
         self.remaining += members.len();

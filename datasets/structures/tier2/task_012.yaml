@@ -1,0 +1,4 @@
+blocks:
+- {name: "2x2_brick_1", type: "brick_2x2", color: "blue", pos: [0.016, 0.116, 0], rotation: [0, 0, 0]}
+- {name: "2x2_brick_2", type: "brick_2x2", color: "red", pos: [0, 0.1, 0.0192], rotation: [0, 0, 0]}
+- {name: "2x2_brick_3", type: "brick_2x2", color: "green", pos: [0, 0.1, 0.0384], rotation: [0, 0, 90]}

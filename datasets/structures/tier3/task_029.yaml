@@ -1,0 +1,8 @@
+blocks:
+- {name: "2x2_brick_1", type: "brick_2x2", color: "yellow", pos: [-0.048, 0.116, 0], rotation: [0, 0, 90]}
+- {name: "4x2_brick_2", type: "brick_4x2", color: "green", pos: [-0.048, 0.148, 0.0192], rotation: [0, 0, 90]}
+- {name: "2x2_brick_3", type: "brick_2x2", color: "blue", pos: [-0.032, 0.1, 0.0192], rotation: [0, 0, 0]}
+- {name: "2x2_brick_4", type: "brick_2x2", color: "green", pos: [-0.048, 0.18, 0.0384], rotation: [0, 0, 90]}
+- {name: "2x2_brick_5", type: "brick_2x2", color: "blue", pos: [-0.048, 0.116, 0.0384], rotation: [0, 0, 0]}
+- {name: "2x2_brick_6", type: "brick_2x2", color: "green", pos: [-0.016, 0.084, 0.0384], rotation: [0, 0, 0]}
+- {name: "2x2_brick_7", type: "brick_2x2", color: "blue", pos: [-0.032, 0.1, 0.0576], rotation: [0, 0, 90]}
