@@ -4,6 +4,17 @@
 //! [`plan`] turns a target structure into a physically executable assembly order by
 //! Assembly-by-Disassembly.
 //!
+//! ```
+//! use duplo_batch::model::{Catalog, TargetSpec};
+//! use duplo_batch::plan::{plan, PlanConfig};
+//!
+//! let spec = TargetSpec::from_yaml(duplo_batch::REFERENCE_7_YAML, Catalog::embedded()).unwrap();
+//! let report = plan(&spec, &PlanConfig::default());
+//! assert!(report.is_feasible());
+//! assert_eq!(report.units, 1); // its three plate-layer bricks need one two-brick unit
+//! println!("{}", report.to_text());
+//! ```
+//!
 
 pub mod model;
 pub mod plan;
