@@ -2,15 +2,16 @@
 //! brick (or, where no single brick leads anywhere, one subassembly) at a time; the assembly
 //! order is the reverse. Hand-written: no crate plans Duplo assemblies.
 //!
+//! At every state it tries the single bricks in scan order, and only where none of them leads
+//! to a complete order, the units: a unit is used only where no single brick works.
+//!
 //! Speed without changing the answer: failed states are memoized (a bitset of the remaining
-//! bricks, with the largest unit budget that failed from it); "is this brick covered" is a
+//! bricks); "is this brick covered" is a
 //! counter kept up to date on every removal; the hull of the footprints that carry presses is
 //! kept on a stack and recomputed only when a brick that contributes to it leaves; rule checks
-//! are membership tests against relations computed once ([`Problem`]). The search prefers
-//! single-brick steps globally: it first looks for an order with no unit at all, then for one
-//! with the fewest units (iterative deepening on the unit budget).
+//! are membership tests against relations computed once ([`Problem`]).
 
-use std::collections::HashMap;
+use std::collections::{HashMap, HashSet};
 
 use super::bitset::BrickSet;
 use super::geometry::{self, Point};
@@ -71,10 +72,9 @@ pub(crate) struct Search<'p> {
     remaining: usize,
     covered: Vec<u32>,
     hulls: Vec<Vec<Point>>,
-    failed: HashMap<Vec<u64>, u32>,
+    failed: HashSet<Vec<u64>>,
     path: Vec<Move>,
     solution: Option<Vec<Move>>,
-    track_stuck: bool,
     stuck: Option<BrickSet>,
     unit_plans: HashMap<Vec<usize>, Option<Vec<usize>>>,
     scratch: Vec<Point>,
@@ -121,10 +121,9 @@ impl<'p> Search<'p> {
             remaining: universe.len(),
             covered,
             hulls: Vec::new(),
-            failed: HashMap::new(),
+            failed: HashSet::new(),
             path: Vec::new(),
             solution: None,
-            track_stuck: false,
             stuck: None,
             unit_plans: HashMap::new(),
             scratch: Vec::new(),
@@ -137,28 +136,11 @@ impl<'p> Search<'p> {
         search
     }
 
-    /// Run the search: first without units, then with the fewest units that work.
+    /// Run the search: depth first in scan order, single bricks before units at every state.
     pub fn run(&mut self) -> Verdict {
-        let final_budget = if self.max_unit >= 2 { u32::MAX } else { 0 };
-        self.track_stuck = final_budget == 0;
-        if self.solve(0) {
-            return Verdict::Feasible;
-        }
-        if final_budget > 0 && !self.limit_hit {
-            self.track_stuck = true;
-            if self.solve(final_budget) {
-                let used = self.units_used();
-                for budget in 1..used {
-                    let best = self.solution.take();
-                    if self.solve(budget) {
-                        break;
-                    }
-                    self.solution = best;
-                }
-                return Verdict::Feasible;
-            }
-        }
-        if self.limit_hit {
+        if self.solve() {
+            Verdict::Feasible
+        } else if self.limit_hit {
             Verdict::LimitReached
         } else {
             Verdict::Infeasible
@@ -179,22 +161,12 @@ impl<'p> Search<'p> {
         self.failed.len()
     }
 
-    fn units_used(&self) -> u32 {
-        self.solution.as_ref().map_or(0, |s| {
-            s.iter().filter(|m| matches!(m, Move::Unit { .. })).count() as u32
-        })
-    }
-
-    fn solve(&mut self, budget: u32) -> bool {
+    fn solve(&mut self) -> bool {
         if self.remaining == 0 {
             self.solution = Some(self.path.clone());
             return true;
         }
-        if self
-            .failed
-            .get(self.present.words())
-            .is_some_and(|&b| b >= budget)
-        {
+        if self.failed.contains(self.present.words()) {
             return false;
         }
         self.states += 1;
@@ -212,17 +184,17 @@ impl<'p> Search<'p> {
                 continue;
             };
             moved = true;
-            if self.try_move(Move::Single { brick, candidate }, budget) {
+            if self.try_move(Move::Single { brick, candidate }) {
                 return true;
             }
             if self.limit_hit {
                 return false;
             }
         }
-        if budget > 0 && self.max_unit >= 2 {
+        if self.max_unit >= 2 {
             for unit in self.unit_moves() {
                 moved = true;
-                if self.try_move(unit, budget - 1) {
+                if self.try_move(unit) {
                     return true;
                 }
                 if self.limit_hit {
@@ -230,20 +202,17 @@ impl<'p> Search<'p> {
                 }
             }
         }
-        if !moved
-            && self.track_stuck
-            && self.stuck.as_ref().is_none_or(|s| s.len() > self.remaining)
-        {
+        if !moved && self.stuck.as_ref().is_none_or(|s| s.len() > self.remaining) {
             self.stuck = Some(self.present.clone());
         }
-        self.failed.insert(self.present.words().to_vec(), budget);
+        self.failed.insert(self.present.words().to_vec());
         false
     }
 
-    fn try_move(&mut self, m: Move, budget: u32) -> bool {
+    fn try_move(&mut self, m: Move) -> bool {
         let undo = self.take_out(m.members());
         self.path.push(m);
-        let found = self.solve(budget);
+        let found = self.solve();
         let m = self.path.pop().expect("pushed above");
         self.put_back(m.members(), undo);
         found
