@@ -277,7 +277,7 @@ fn hanging_brick_has_no_single_brick_order() {
 /// The contract (rule 5) allows this unit: U = {3, 2} grasped by 2, resting on brick 1, with
 /// its own plan on layer 1 (3, then 2). The planner panics instead.
 #[test]
-#[ignore = "planner bug: a unit whose lowest layer is above the plate panics (attempt to subtract with overflow, search.rs take_out)"]
+#[ignore = "planner bug: panics (subtract with overflow, search.rs take_out) while trying a unit that stands on a brick outside it"]
 fn regression_unit_off_the_plate_hanging_brick() {
     let (_, out) = run(hanging(), &defaults());
     assert_eq!(out.status, Status::Feasible);
@@ -293,10 +293,32 @@ fn regression_unit_off_the_plate_hanging_brick() {
     assert_eq!(&order(&out)[..2], &[0, 1]);
 }
 
+/// Also on the plate: brick 2 stands on two touching pillars 0 and 1; the two 2x4 bricks 3 and
+/// 4 block each other, so the structure is infeasible, but the planner panics while it tries
+/// the units {2, 0} / {2, 1} (each stands on the other pillar).
+#[test]
+#[ignore = "planner bug: panics (subtract with overflow, search.rs take_out) while trying a unit that stands on a brick outside it"]
+fn regression_unit_standing_on_a_neighbour_on_the_plate() {
+    let bricks = vec![
+        b(0, 0, 2, 2, 0),
+        b(2, 0, 2, 2, 0),
+        b(0, 0, 4, 2, 1),
+        b(10, 0, 2, 4, 0),
+        b(12, 0, 2, 4, 0),
+    ];
+    let (_, out) = run(bricks, &defaults());
+    assert_eq!(out.status, Status::Infeasible);
+    assert_eq!(sorted(out.stuck.clone()), vec![3, 4]);
+    for (brick, by) in [(3, vec![4]), (4, vec![3])] {
+        let r = reason(&out, brick).unwrap();
+        assert_eq!((r.rule, r.blocked_by.clone()), (Rule::Grasp, by));
+    }
+}
+
 /// Reference-7 lifted by one layer onto an 8x8 base brick: the same unit as on the plate,
 /// one layer up. The planner panics.
 #[test]
-#[ignore = "planner bug: a unit whose lowest layer is above the plate panics (attempt to subtract with overflow, search.rs take_out)"]
+#[ignore = "planner bug: panics (subtract with overflow, search.rs take_out) while trying a unit that stands on a brick outside it"]
 fn regression_reference_7_on_a_base_brick() {
     let lifted = vec![
         b(-1, 8, 2, 2, 1),
