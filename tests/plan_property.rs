@@ -16,19 +16,32 @@ mod oracle;
 mod validator;
 
 use duplo_batch::model::{Footprint, Placement, Structure};
-use duplo_batch::plan::{self, GraspMode, Outcome, PlanConfig, Rule, Stability, Status};
+use duplo_batch::plan::{self, GraspMode, Outcome, PlanConfig, Rejection, Rule, Stability, Status};
 use proptest::collection::vec;
 use proptest::prelude::*;
-use proptest::test_runner::TestCaseError;
+use proptest::test_runner::{RngSeed, TestCaseError};
 
 const PITCH: f64 = 0.016;
+/// Cases per property (each property is one `proptest!` test).
+const CASES: u32 = 1000;
 const GRID: i32 = 8;
 const LAYERS: u32 = 4;
 const SIZES: [[u32; 2]; 7] = [[2, 2], [4, 2], [2, 4], [1, 2], [2, 1], [2, 3], [3, 2]];
 
+/// `n` cases, or `PROPTEST_CASES` where set (for a longer hunt).
 fn cases(n: u32) -> ProptestConfig {
+    let n = std::env::var("PROPTEST_CASES")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(n);
+    // A fixed seed keeps the suite deterministic; PROPTEST_SEED=N explores other cases.
+    let seed = std::env::var("PROPTEST_SEED")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(0x00d0_b1e5);
     ProptestConfig {
         cases: n,
+        rng_seed: RngSeed::Fixed(seed),
         failure_persistence: None,
         ..ProptestConfig::default()
     }
@@ -136,63 +149,92 @@ fn run(bricks: &[Placement], config: &PlanConfig) -> (Structure, Outcome) {
     (s, out)
 }
 
-/// An infeasible verdict: every stuck brick has one reason, and that rule really holds it in
-/// the stuck state (checked with the oracle's pairwise geometry).
-fn check_reasons(bricks: &[Placement], config: &PlanConfig, out: &Outcome) -> Result<(), String> {
+/// Whether rejection `r` really holds in the disassembly state `state` (the bricks present).
+/// With `dead_end_exact` a dead end is checked to be one (no order goes on from the state
+/// without the brick, by the oracle).
+fn check_rejection(
+    bricks: &[Placement],
+    config: &PlanConfig,
+    state: &[usize],
+    r: &Rejection,
+    dead_end_exact: bool,
+) -> Result<(), String> {
+    let set: u64 = state.iter().map(|&b| 1u64 << b).sum();
+    let b = r.brick;
+    if !state.contains(&b) {
+        return Err(format!("{r:?}: brick not in the state {state:?}"));
+    }
+    if r.blocked_by.iter().any(|x| !state.contains(x) || *x == b) {
+        return Err(format!(
+            "{r:?}: blocked by bricks not in the state {state:?}"
+        ));
+    }
+    let p = bricks[b];
+    let others = || state.iter().copied().filter(move |&q| q != b);
+    let holds = match r.rule {
+        Rule::Covered => {
+            let above: Vec<usize> = others()
+                .filter(|&q| {
+                    bricks[q].layer > p.layer
+                        && validator::overlap(&bricks[q].footprint, &p.footprint)
+                })
+                .collect();
+            !above.is_empty() && sorted(r.blocked_by.clone()) == sorted(above)
+        }
+        Rule::Grasp => {
+            // Every candidate blocked; "the bricks in the way" = every brick in some finger.
+            let mut in_way: Vec<usize> = Vec::new();
+            for c in validator::candidates(&p.footprint, config, PITCH) {
+                for q in others() {
+                    if bricks[q].layer >= p.layer
+                        && c.fingers
+                            .iter()
+                            .any(|f| validator::overlap(f, &bricks[q].footprint))
+                        && !in_way.contains(&q)
+                    {
+                        in_way.push(q);
+                    }
+                }
+            }
+            oracle::single_blocked(bricks, set, b, 0, config, PITCH) == Some(2)
+                && sorted(r.blocked_by.clone()) == sorted(in_way)
+        }
+        Rule::Support => oracle::single_blocked(bricks, set, b, 0, config, PITCH) == Some(3),
+        Rule::Stability => oracle::single_blocked(bricks, set, b, 0, config, PITCH) == Some(4),
+        Rule::DeadEnd => {
+            oracle::single_blocked(bricks, set, b, 0, config, PITCH).is_none()
+                && (!dead_end_exact
+                    || !oracle::Oracle::new(bricks, config, PITCH).solve_from(set & !(1u64 << b)))
+        }
+    };
+    if holds {
+        Ok(())
+    } else {
+        Err(format!("{r:?} does not hold in the state {state:?}"))
+    }
+}
+
+fn sorted(mut v: Vec<usize>) -> Vec<usize> {
+    v.sort_unstable();
+    v
+}
+
+/// An infeasible verdict: every stuck brick has one reason, that rule really holds it in the
+/// stuck state, and (with `exact`) the stuck state has no order.
+fn check_reasons(
+    bricks: &[Placement],
+    config: &PlanConfig,
+    out: &Outcome,
+    exact: bool,
+    dead_end_exact: bool,
+) -> Result<(), String> {
     if out.stuck.is_empty() {
         return Err("infeasible with no stuck bricks".into());
     }
-    let state: u64 = out.stuck.iter().map(|&b| 1u64 << b).sum();
     for &b in &out.stuck {
-        let rs: Vec<_> = out.reasons.iter().filter(|r| r.brick == b).collect();
-        if rs.len() != 1 {
-            return Err(format!("stuck brick {b} has {} reasons", rs.len()));
-        }
-        let r = rs[0];
-        if r.blocked_by.iter().any(|x| !out.stuck.contains(x)) {
-            return Err(format!(
-                "brick {b} blocked by bricks not in the stuck state: {r:?}"
-            ));
-        }
-        let p = bricks[b];
-        let holds = match r.rule {
-            Rule::Covered => {
-                let above: Vec<usize> = out
-                    .stuck
-                    .iter()
-                    .copied()
-                    .filter(|&q| {
-                        bricks[q].layer > p.layer
-                            && validator::overlap(&bricks[q].footprint, &p.footprint)
-                    })
-                    .collect();
-                let mut by = r.blocked_by.clone();
-                by.sort_unstable();
-                let mut above_sorted = above.clone();
-                above_sorted.sort_unstable();
-                !above.is_empty() && by == above_sorted
-            }
-            Rule::Grasp => {
-                !r.blocked_by.is_empty()
-                    && !oracle::grasp_free(bricks, state & !(1u64 << b), &p, config, PITCH)
-            }
-            Rule::Support => {
-                p.layer > 0
-                    && !out.stuck.iter().any(|&q| {
-                        bricks[q].layer + 1 == p.layer
-                            && validator::overlap(&bricks[q].footprint, &p.footprint)
-                    })
-            }
-            Rule::Stability => {
-                oracle::single_blocked(bricks, state, b, 0, config, PITCH) == Some(4)
-            }
-            Rule::DeadEnd => oracle::single_blocked(bricks, state, b, 0, config, PITCH).is_none(),
-        };
-        if !holds {
-            return Err(format!(
-                "reason {r:?} does not hold in the stuck state {:?}",
-                out.stuck
-            ));
+        let n = out.reasons.iter().filter(|r| r.brick == b).count();
+        if n != 1 {
+            return Err(format!("stuck brick {b} has {n} reasons"));
         }
     }
     if out.reasons.len() != out.stuck.len() {
@@ -202,20 +244,78 @@ fn check_reasons(bricks: &[Placement], config: &PlanConfig, out: &Outcome) -> Re
             out.stuck.len()
         ));
     }
+    for r in &out.reasons {
+        if r.at_step.is_some() {
+            return Err(format!(
+                "{r:?}: a reason of an infeasible verdict has a step"
+            ));
+        }
+        check_rejection(bricks, config, &out.stuck, r, dead_end_exact)?;
+    }
+    let set: u64 = out.stuck.iter().map(|&b| 1u64 << b).sum();
+    if exact && oracle::Oracle::new(bricks, config, PITCH).solve_from(set) {
+        return Err(format!("stuck state {:?} has an order", out.stuck));
+    }
     Ok(())
 }
 
-/// Property 2's check on one structure: a Feasible plan validates, an infeasible verdict has
-/// true reasons; with `oracle` the verdict must also match the brute force.
-fn check_any(bricks: &[Placement], config: &PlanConfig, oracle: bool) -> Result<(), TestCaseError> {
+/// A feasible plan's rejections: each holds in the state of the step it names.
+fn check_rejections(
+    bricks: &[Placement],
+    config: &PlanConfig,
+    out: &Outcome,
+    dead_end_exact: bool,
+) -> Result<(), String> {
+    for r in &out.rejections {
+        let k = r
+            .at_step
+            .ok_or_else(|| format!("{r:?}: a rejection on the way has no step"))?;
+        if k >= out.steps.len() {
+            return Err(format!("{r:?}: no step {k}"));
+        }
+        let state: Vec<usize> = out.steps[..=k]
+            .iter()
+            .flat_map(|s| {
+                if s.subassembly.is_empty() {
+                    vec![s.brick]
+                } else {
+                    s.subassembly.clone()
+                }
+            })
+            .collect();
+        check_rejection(bricks, config, &state, r, dead_end_exact)?;
+    }
+    Ok(())
+}
+
+/// Property 2's check on one structure: a Feasible plan validates and its rejections hold, an
+/// infeasible verdict has true reasons; with `oracle` the verdict must also match the brute
+/// force. Dead ends are checked against the oracle with single bricks only, or everywhere with
+/// `strict` (with units the planner labels bricks dead ends from which an order goes on: see
+/// `plan_rules::regression_dead_end_from_which_an_order_goes_on`).
+fn check_any(
+    bricks: &[Placement],
+    config: &PlanConfig,
+    oracle: bool,
+    strict: bool,
+) -> Result<(), TestCaseError> {
+    let exact = config.max_unit <= 2;
+    let dead_end_exact = exact && (config.max_unit == 1 || strict);
     let (s, out) = run(bricks, config);
     match out.status {
-        Status::Feasible => validator::validate(&s, config, PITCH, &out).map_err(|e| {
-            TestCaseError::fail(format!("{e}\nbricks {bricks:?}\nplan {:?}", out.steps))
-        })?,
-        Status::Infeasible => check_reasons(bricks, config, &out).map_err(|e| {
-            TestCaseError::fail(format!("{e}\nbricks {bricks:?}\nreasons {:?}", out.reasons))
-        })?,
+        Status::Feasible => {
+            validator::validate(&s, config, PITCH, &out).map_err(|e| {
+                TestCaseError::fail(format!("{e}\nbricks {bricks:?}\nplan {:?}", out.steps))
+            })?;
+            check_rejections(bricks, config, &out, dead_end_exact).map_err(|e| {
+                TestCaseError::fail(format!("{e}\nbricks {bricks:?}\nplan {:?}", out.steps))
+            })?;
+        }
+        Status::Infeasible => {
+            check_reasons(bricks, config, &out, exact, dead_end_exact).map_err(|e| {
+                TestCaseError::fail(format!("{e}\nbricks {bricks:?}\nreasons {:?}", out.reasons))
+            })?
+        }
         Status::LimitReached => {
             return Err(TestCaseError::fail(format!("limit reached on {bricks:?}")));
         }
@@ -233,7 +333,7 @@ fn check_any(bricks: &[Placement], config: &PlanConfig, oracle: bool) -> Result<
 }
 
 proptest! {
-    #![proptest_config(cases(300))]
+    #![proptest_config(cases(CASES))]
 
     /// Completeness: a structure built by legal placements always has an order.
     #[test]
@@ -256,7 +356,7 @@ proptest! {
         attempts in vec((0..SIZES.len(), 0..GRID, 0..GRID, 0..LAYERS), 1..24),
         config in configs(&[1]),
     ) {
-        check_any(&connected_structure(&attempts, LAYERS), &config, false)?;
+        check_any(&connected_structure(&attempts, LAYERS), &config, false, false)?;
     }
 
     /// Exactness: the verdict is the brute-force verdict under the same rules.
@@ -265,7 +365,64 @@ proptest! {
         attempts in vec((0..SIZES.len(), 0..GRID, 0..GRID, 0..LAYERS), 1..16),
         config in configs(&[1]),
     ) {
-        check_any(&connected_structure(&attempts, LAYERS), &config, true)?;
+        check_any(&connected_structure(&attempts, LAYERS), &config, true, false)?;
+    }
+
+    /// Determinism: with single bricks, the order found is the first one of a depth-first
+    /// search scanning from the highest layer down, ties by name (here: by index).
+    #[test]
+    fn order_is_the_first_in_scan_order(
+        attempts in vec((0..SIZES.len(), 0..GRID, 0..GRID, 0..LAYERS), 1..16),
+        config in configs(&[1]),
+    ) {
+        let bricks = connected_structure(&attempts, LAYERS);
+        let (_, out) = run(&bricks, &config);
+        let rank: Vec<usize> = (0..bricks.len()).collect();
+        let expected = oracle::Oracle::new(&bricks, &config, PITCH).first_order(&rank);
+        let got = (out.status == Status::Feasible)
+            .then(|| out.steps.iter().map(|s| s.brick).collect::<Vec<_>>());
+        prop_assert_eq!(got, expected, "bricks {:?}", bricks);
+    }
+
+    /// Units only where no single brick works: at every unit step of a returned plan, no
+    /// single brick that passes rules 1–4 in that state leads to a complete disassembly.
+    #[test]
+    fn units_only_where_no_single_brick_works(
+        attempts in vec((0..SIZES.len(), 0..GRID, 0..GRID, 0..LAYERS), 1..16),
+        config in configs(&[2, 3]),
+    ) {
+        let bricks = connected_structure(&attempts, LAYERS);
+        let Ok((_, out)) = std::panic::catch_unwind(|| run(&bricks, &config)) else {
+            return Ok(());
+        };
+        if out.status != Status::Feasible {
+            return Ok(());
+        }
+        let mut o = oracle::Oracle::new(&bricks, &config, PITCH);
+        // The disassembly state in which a step's bricks come out = the bricks built by the
+        // end of that assembly step.
+        let mut state: u64 = 0;
+        for step in &out.steps {
+            let unit: Vec<usize> = if step.subassembly.is_empty() {
+                vec![step.brick]
+            } else {
+                step.subassembly.clone()
+            };
+            for &u in &unit {
+                state |= 1u64 << u;
+            }
+            if !step.subassembly.is_empty() {
+                for p in 0..bricks.len() {
+                    if state & (1u64 << p) != 0 && o.single_ok(state, p) {
+                        prop_assert!(
+                            !o.solve_from(state & !(1u64 << p)),
+                            "unit {:?} used where single brick {} works; bricks {:?}",
+                            step.subassembly, p, bricks
+                        );
+                    }
+                }
+            }
+        }
     }
 
     /// Units on any connected structure, wherever the planner returns: plans validate,
@@ -282,20 +439,21 @@ proptest! {
         let bricks = connected_structure(&attempts, LAYERS);
         let returned = std::panic::catch_unwind(|| run(&bricks, &config)).is_ok();
         if returned {
-            check_any(&bricks, &config, config.max_unit == 2)?;
+            check_any(&bricks, &config, config.max_unit == 2, false)?;
         }
     }
 
-    /// Units on any connected structure, panics included. Fails: the planner panics (attempt
-    /// to subtract with overflow, search.rs take_out) on some structures while it tries units
-    /// that stand on a brick outside the unit; see the `regression_` tests of `plan_rules.rs`.
+    /// Units on any connected structure, panics and dead ends included. Fails: the planner
+    /// panics (attempt to subtract with overflow, search.rs take_out) on some structures while
+    /// it tries units that stand on a brick outside the unit, and labels bricks dead ends from
+    /// which an order with units goes on; see the `regression_` tests of `plan_rules.rs`.
     #[test]
-    #[ignore = "planner bug: panics (subtract with overflow, search.rs take_out) while trying a unit that stands on a brick outside it"]
+    #[ignore = "planner bug: panics (subtract with overflow, search.rs take_out) while trying a unit that stands on a brick outside it; DeadEnd labels where an order with units goes on"]
     fn regression_connected_structures_with_units(
         attempts in vec((0..SIZES.len(), 0..GRID, 0..GRID, 0..LAYERS), 1..16),
         config in configs(&[2, 3]),
     ) {
         let exact = config.max_unit == 2;
-        check_any(&connected_structure(&attempts, LAYERS), &config, exact)?;
+        check_any(&connected_structure(&attempts, LAYERS), &config, exact, true)?;
     }
 }

@@ -315,6 +315,41 @@ fn regression_unit_standing_on_a_neighbour_on_the_plate() {
     }
 }
 
+/// Three 2x4 bricks in a row on the plate (3 | 1 | 0) block each other; 2, 4 and 5 stand on
+/// 1, 3 and 0. With units of 2 and no press check, the first candidate in scan order is brick
+/// 2, and an order goes on without it (the planner's own verdict on the rest is Feasible,
+/// through units {0, 5} and {3, 4}). The planner labels brick 2 a dead end instead and takes
+/// 4 and 5 out first, to use 2 as the handle of unit {1, 2}.
+#[test]
+#[ignore = "planner bug: DeadEnd reported for the scan-first brick although an order (with units) goes on from there; the order found is not the contract's scan-order search"]
+fn regression_dead_end_from_which_an_order_goes_on() {
+    let bricks = vec![
+        b(6, 4, 2, 4, 0),
+        b(4, 3, 2, 4, 0),
+        b(4, 5, 1, 2, 1),
+        b(2, 2, 2, 4, 0),
+        b(2, 1, 1, 2, 1),
+        b(6, 1, 2, 4, 1),
+    ];
+    let config = PlanConfig {
+        max_unit: 2,
+        stability: Stability::Off,
+        ..PlanConfig::default()
+    };
+    let mut rest = bricks.clone();
+    rest.remove(2);
+    assert_eq!(run(rest, &config).1.status, Status::Feasible);
+    let (_, out) = run(bricks, &config);
+    assert_eq!(out.status, Status::Feasible);
+    let dead = out
+        .rejections
+        .iter()
+        .find(|r| r.brick == 2 && r.rule == Rule::DeadEnd);
+    assert_eq!(dead, None, "brick 2 is no dead end");
+    let last = out.steps.last().unwrap();
+    assert_eq!((last.brick, last.subassembly.len()), (2, 0));
+}
+
 /// Reference-7 lifted by one layer onto an 8x8 base brick: the same unit as on the plate,
 /// one layer up. The planner panics.
 #[test]

@@ -156,6 +156,54 @@ impl<'a> Oracle<'a> {
         self.solve(all, 0, self.config.max_unit)
     }
 
+    /// Whether `state` (on the plate) can be taken apart completely.
+    pub fn solve_from(&mut self, state: Set) -> bool {
+        self.solve(state, 0, self.config.max_unit)
+    }
+
+    /// Whether single brick `p` passes rules 1–4 in `state` (on the plate).
+    pub fn single_ok(&self, state: Set, p: usize) -> bool {
+        single_blocked(self.bricks, state, p, 0, self.config, self.pitch_m).is_none()
+    }
+
+    /// The first single-brick disassembly order that a depth-first search finds when it scans
+    /// candidates from the highest layer down, ties by `rank` (the contract's scan order),
+    /// returned in ASSEMBLY order; `None` if there is none.
+    pub fn first_order(&mut self, rank: &[usize]) -> Option<Vec<usize>> {
+        let all = (1u64 << self.bricks.len()) - 1;
+        let mut scan: Vec<usize> = (0..self.bricks.len()).collect();
+        scan.sort_by_key(|&b| (std::cmp::Reverse(self.bricks[b].layer), rank[b]));
+        let mut out = Vec::new();
+        if self.first(all, &scan, &mut out) {
+            out.reverse();
+            Some(out)
+        } else {
+            None
+        }
+    }
+
+    fn first(&mut self, state: Set, scan: &[usize], out: &mut Vec<usize>) -> bool {
+        if state == 0 {
+            return true;
+        }
+        if self.failed.contains(&(state, 0)) {
+            return false;
+        }
+        for &p in scan {
+            if state & bit(p) != 0
+                && single_blocked(self.bricks, state, p, 0, self.config, self.pitch_m).is_none()
+            {
+                out.push(p);
+                if self.first(state & !bit(p), scan, out) {
+                    return true;
+                }
+                out.pop();
+            }
+        }
+        self.failed.insert((state, 0));
+        false
+    }
+
     fn solve(&mut self, state: Set, base: u32, max_unit: usize) -> bool {
         if state == 0 {
             return true;
