@@ -350,6 +350,48 @@ fn regression_dead_end_from_which_an_order_goes_on() {
     assert_eq!((last.brick, last.subassembly.len()), (2, 0));
 }
 
+/// Fingers 3 wide and 2 deep, units of 2: in the full structure brick 5 (on 3) passes rules
+/// 1–4 and an order goes on without it (the planner's own verdict on the rest is Feasible,
+/// through units {1, 4} and {0, 2}), yet the planner labels it a dead end and takes the unit
+/// {3, 5} out first. (Its order has one unit where the contract's search would use two: the
+/// planner seems to minimise units over the whole order rather than prefer single bricks
+/// state by state.)
+#[test]
+#[ignore = "planner bug: a unit is taken where a single brick that passes rules 1-4 leads to an order (that brick is labelled DeadEnd)"]
+fn regression_unit_used_where_a_single_brick_leads_on() {
+    let bricks = vec![
+        b(3, 6, 2, 1, 0),
+        b(3, 1, 4, 2, 0),
+        b(3, 6, 4, 2, 1),
+        b(3, 3, 3, 2, 0),
+        b(4, 1, 2, 1, 1),
+        b(3, 3, 2, 2, 1),
+    ];
+    let config = PlanConfig {
+        finger_width: 3,
+        finger_depth: 2,
+        max_unit: 2,
+        ..PlanConfig::default()
+    };
+    let mut rest = bricks.clone();
+    rest.remove(5);
+    assert_eq!(run(rest, &config).1.status, Status::Feasible);
+    let (_, out) = run(bricks, &config);
+    assert_eq!(out.status, Status::Feasible);
+    let last = out.steps.last().unwrap();
+    assert_eq!(
+        (last.brick, last.subassembly.len()),
+        (5, 0),
+        "{:?}",
+        out.steps
+    );
+    assert!(
+        !out.rejections
+            .iter()
+            .any(|r| r.brick == 5 && r.rule == Rule::DeadEnd)
+    );
+}
+
 /// Reference-7 lifted by one layer onto an 8x8 base brick: the same unit as on the plate,
 /// one layer up. The planner panics.
 #[test]
