@@ -369,19 +369,26 @@ proptest! {
     }
 
     /// Determinism: with single bricks, the order found is the first one of a depth-first
-    /// search scanning from the highest layer down, ties by name (here: by index).
+    /// search scanning from the highest layer down, ties by name (a random name ranking).
     #[test]
     fn order_is_the_first_in_scan_order(
         attempts in vec((0..SIZES.len(), 0..GRID, 0..GRID, 0..LAYERS), 1..16),
+        keys in vec(0..1000u32, 16),
         config in configs(&[1]),
     ) {
         let bricks = connected_structure(&attempts, LAYERS);
-        let (_, out) = run(&bricks, &config);
-        let rank: Vec<usize> = (0..bricks.len()).collect();
+        let mut by_key: Vec<usize> = (0..bricks.len()).collect();
+        by_key.sort_by_key(|&i| (keys[i], i));
+        let mut rank = vec![0; bricks.len()];
+        for (r, &i) in by_key.iter().enumerate() {
+            rank[i] = r;
+        }
+        let s = Structure::new(bricks.clone()).unwrap();
+        let out = plan::plan_structure(&s, &rank, &config, PITCH);
         let expected = oracle::Oracle::new(&bricks, &config, PITCH).first_order(&rank);
         let got = (out.status == Status::Feasible)
             .then(|| out.steps.iter().map(|s| s.brick).collect::<Vec<_>>());
-        prop_assert_eq!(got, expected, "bricks {:?}", bricks);
+        prop_assert_eq!(got, expected, "bricks {:?} rank {:?}", bricks, rank);
     }
 
     /// Units only where no single brick works: at every unit step of a returned plan, no
