@@ -455,8 +455,10 @@ proptest! {
 
     /// Units on any connected structure, panics and dead ends included. Fails: the planner
     /// panics (attempt to subtract with overflow, search.rs take_out) on some structures while
-    /// it tries units that stand on a brick outside the unit, and labels bricks dead ends from
-    /// which an order with units goes on; see the `regression_` tests of `plan_rules.rs`.
+    /// it tries units that stand on a brick outside the unit (built without overflow checks,
+    /// as in release, it returns unit build orders that break rules 2 and 4 instead), and
+    /// labels bricks dead ends from which an order with units goes on; see the `regression_`
+    /// tests of `plan_rules.rs`.
     #[test]
     #[ignore = "planner bug: panics (subtract with overflow, search.rs take_out) while trying a unit that stands on a brick outside it; DeadEnd labels where an order with units goes on"]
     fn regression_connected_structures_with_units(

@@ -392,6 +392,25 @@ fn regression_unit_used_where_a_single_brick_leads_on() {
     );
 }
 
+/// Two touching 2x4 bricks 0 | 1 on the plate; 2 (4x2) stands on 1 overhanging to the left, 3
+/// on 2. The only way to free 1 is the unit {1, 2, 3}, but the unit's own plan cannot press 2
+/// onto 1 (2's centre, x = 2, lies outside 1's footprint, x 3..5): the structure is infeasible.
+/// In the test profile the planner panics (subtract with overflow, search.rs take_out); built
+/// without overflow checks (as in release) it answers Feasible with the unit's build order
+/// [1, 2, 3], which breaks rule 4 inside the unit.
+#[test]
+#[ignore = "planner bug: panics (subtract with overflow, search.rs take_out) while trying a unit that stands on a brick outside it; without overflow checks it returns a unit build order that breaks rule 4"]
+fn regression_unit_build_order_breaks_rule_4() {
+    let bricks = vec![
+        b(5, 0, 2, 4, 0),
+        b(3, 0, 2, 4, 0),
+        b(0, 0, 4, 2, 1),
+        b(1, 0, 4, 2, 2),
+    ];
+    let (_, out) = run(bricks, &defaults());
+    assert_eq!(out.status, Status::Infeasible, "{:?}", out.steps);
+}
+
 /// Reference-7 lifted by one layer onto an 8x8 base brick: the same unit as on the plate,
 /// one layer up. The planner panics.
 #[test]
