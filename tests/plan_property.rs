@@ -30,6 +30,11 @@ const SIZES: [[u32; 2]; 7] = [[2, 2], [4, 2], [2, 4], [1, 2], [2, 1], [2, 3], [3
 
 /// `n` cases, or `PROPTEST_CASES` where set (for a longer hunt).
 fn cases(n: u32) -> ProptestConfig {
+    cases_seeded(n, 0x00d0_b1e5)
+}
+
+/// `n` cases from `seed`; `PROPTEST_CASES` and `PROPTEST_SEED` override them.
+fn cases_seeded(n: u32, seed: u64) -> ProptestConfig {
     let n = std::env::var("PROPTEST_CASES")
         .ok()
         .and_then(|v| v.parse().ok())
@@ -38,7 +43,7 @@ fn cases(n: u32) -> ProptestConfig {
     let seed = std::env::var("PROPTEST_SEED")
         .ok()
         .and_then(|v| v.parse().ok())
-        .unwrap_or(0x00d0_b1e5);
+        .unwrap_or(seed);
     ProptestConfig {
         cases: n,
         rng_seed: RngSeed::Fixed(seed),
@@ -391,9 +396,48 @@ proptest! {
         prop_assert_eq!(got, expected, "bricks {:?} rank {:?}", bricks, rank);
     }
 
+    /// Units on any connected structure, wherever the planner returns: plans validate,
+    /// infeasible verdicts have true reasons, and with units of at most 2 the verdict is the
+    /// brute-force verdict. The planner's panics while trying units are NOT checked here (they
+    /// are caught and counted as passing): they are pinned, failing, by
+    /// `regression_connected_structures_with_units` below and the `regression_` tests of
+    /// `plan_rules.rs`.
+    #[test]
+    fn units_are_sound_and_exact_where_the_planner_returns(
+        attempts in vec((0..SIZES.len(), 0..GRID, 0..GRID, 0..LAYERS), 1..16),
+        config in configs(&[2, 3]),
+    ) {
+        let bricks = connected_structure(&attempts, LAYERS);
+        let returned = std::panic::catch_unwind(|| run(&bricks, &config)).is_ok();
+        if returned {
+            check_any(&bricks, &config, config.max_unit == 2, false)?;
+        }
+    }
+
+    /// Units on any connected structure, panics and dead ends included. Fails: the planner
+    /// panics (attempt to subtract with overflow, search.rs take_out) on some structures while
+    /// it tries units that stand on a brick outside the unit (built without overflow checks,
+    /// as in release, it returns unit build orders that break rules 2 and 4 instead), and
+    /// labels bricks dead ends from which an order with units goes on; see the `regression_`
+    /// tests of `plan_rules.rs`.
+    #[test]
+    #[ignore = "planner bug: panics (subtract with overflow, search.rs take_out) while trying a unit that stands on a brick outside it; DeadEnd labels where an order with units goes on"]
+    fn regression_connected_structures_with_units(
+        attempts in vec((0..SIZES.len(), 0..GRID, 0..GRID, 0..LAYERS), 1..16),
+        config in configs(&[2, 3]),
+    ) {
+        let exact = config.max_unit == 2;
+        check_any(&connected_structure(&attempts, LAYERS), &config, exact, true)?;
+    }
+}
+
+proptest! {
+    #![proptest_config(cases_seeded(20_000, 1))]
+
     /// Units only where no single brick works: at every unit step of a returned plan, no
     /// single brick that passes rules 1–4 in that state leads to a complete disassembly.
-    /// Fails (rarely: about 1 case in 20000 here): see
+    /// Fails rarely (about 1 case in 20000), so it runs 20000 cases on a seed that finds one:
+    /// see
     /// `plan_rules::regression_unit_used_where_a_single_brick_leads_on`.
     #[test]
     #[ignore = "planner bug: a unit is taken where a single brick that passes rules 1-4 leads to an order (that brick is labelled DeadEnd)"]
@@ -433,39 +477,5 @@ proptest! {
                 }
             }
         }
-    }
-
-    /// Units on any connected structure, wherever the planner returns: plans validate,
-    /// infeasible verdicts have true reasons, and with units of at most 2 the verdict is the
-    /// brute-force verdict. The planner's panics while trying units are NOT checked here (they
-    /// are caught and counted as passing): they are pinned, failing, by
-    /// `regression_connected_structures_with_units` below and the `regression_` tests of
-    /// `plan_rules.rs`.
-    #[test]
-    fn units_are_sound_and_exact_where_the_planner_returns(
-        attempts in vec((0..SIZES.len(), 0..GRID, 0..GRID, 0..LAYERS), 1..16),
-        config in configs(&[2, 3]),
-    ) {
-        let bricks = connected_structure(&attempts, LAYERS);
-        let returned = std::panic::catch_unwind(|| run(&bricks, &config)).is_ok();
-        if returned {
-            check_any(&bricks, &config, config.max_unit == 2, false)?;
-        }
-    }
-
-    /// Units on any connected structure, panics and dead ends included. Fails: the planner
-    /// panics (attempt to subtract with overflow, search.rs take_out) on some structures while
-    /// it tries units that stand on a brick outside the unit (built without overflow checks,
-    /// as in release, it returns unit build orders that break rules 2 and 4 instead), and
-    /// labels bricks dead ends from which an order with units goes on; see the `regression_`
-    /// tests of `plan_rules.rs`.
-    #[test]
-    #[ignore = "planner bug: panics (subtract with overflow, search.rs take_out) while trying a unit that stands on a brick outside it; DeadEnd labels where an order with units goes on"]
-    fn regression_connected_structures_with_units(
-        attempts in vec((0..SIZES.len(), 0..GRID, 0..GRID, 0..LAYERS), 1..16),
-        config in configs(&[2, 3]),
-    ) {
-        let exact = config.max_unit == 2;
-        check_any(&connected_structure(&attempts, LAYERS), &config, exact, true)?;
     }
 }
