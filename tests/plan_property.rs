@@ -398,30 +398,21 @@ proptest! {
 
     /// Units on any connected structure, wherever the planner returns: plans validate,
     /// infeasible verdicts have true reasons, and with units of at most 2 the verdict is the
-    /// brute-force verdict. The planner's panics while trying units are NOT checked here (they
-    /// are caught and counted as passing): they are pinned, failing, by
-    /// `regression_connected_structures_with_units` below and the `regression_` tests of
-    /// `plan_rules.rs`.
+    /// brute-force verdict. A panic fails the case.
     #[test]
     fn units_are_sound_and_exact_where_the_planner_returns(
         attempts in vec((0..SIZES.len(), 0..GRID, 0..GRID, 0..LAYERS), 1..16),
         config in configs(&[2, 3]),
     ) {
         let bricks = connected_structure(&attempts, LAYERS);
-        let returned = std::panic::catch_unwind(|| run(&bricks, &config)).is_ok();
-        if returned {
-            check_any(&bricks, &config, config.max_unit == 2, false)?;
-        }
+        check_any(&bricks, &config, config.max_unit == 2, false)?;
     }
 
-    /// Units on any connected structure, panics and dead ends included. Fails: the planner
-    /// panics (attempt to subtract with overflow, search.rs take_out) on some structures while
-    /// it tries units that stand on a brick outside the unit (built without overflow checks,
-    /// as in release, it returns unit build orders that break rules 2 and 4 instead), and
-    /// labels bricks dead ends from which an order with units goes on; see the `regression_`
-    /// tests of `plan_rules.rs`.
+    /// Units on any connected structure, dead-end labels included. Regression: the planner once
+    /// panicked (cover counters of bricks outside a unit), returned nested unit orders that
+    /// break rules 2 and 4 when flattened, and labelled bricks dead ends from which an order
+    /// with units went on; see the `regression_` tests of `plan_rules.rs`.
     #[test]
-    #[ignore = "planner bug: panics (subtract with overflow, search.rs take_out) while trying a unit that stands on a brick outside it; DeadEnd labels where an order with units goes on"]
     fn regression_connected_structures_with_units(
         attempts in vec((0..SIZES.len(), 0..GRID, 0..GRID, 0..LAYERS), 1..16),
         config in configs(&[2, 3]),
@@ -436,19 +427,16 @@ proptest! {
 
     /// Units only where no single brick works: at every unit step of a returned plan, no
     /// single brick that passes rules 1–4 in that state leads to a complete disassembly.
-    /// Fails rarely (about 1 case in 20000), so it runs 20000 cases on a seed that finds one:
-    /// see
+    /// Regression: it failed rarely (about 1 case in 20000) when the planner minimised units
+    /// over the whole order, so it runs 20000 cases on a seed that found one; see
     /// `plan_rules::regression_unit_used_where_a_single_brick_leads_on`.
     #[test]
-    #[ignore = "planner bug: a unit is taken where a single brick that passes rules 1-4 leads to an order (that brick is labelled DeadEnd)"]
     fn regression_units_only_where_no_single_brick_works(
         attempts in vec((0..SIZES.len(), 0..GRID, 0..GRID, 0..LAYERS), 1..16),
         config in configs(&[2, 3]),
     ) {
         let bricks = connected_structure(&attempts, LAYERS);
-        let Ok((_, out)) = std::panic::catch_unwind(|| run(&bricks, &config)) else {
-            return Ok(());
-        };
+        let (_, out) = run(&bricks, &config);
         if out.status != Status::Feasible {
             return Ok(());
         }

@@ -275,9 +275,8 @@ fn hanging_brick_has_no_single_brick_order() {
 }
 
 /// The contract (rule 5) allows this unit: U = {3, 2} grasped by 2, resting on brick 1, with
-/// its own plan on layer 1 (3, then 2). The planner panics instead.
+/// its own plan on layer 1 (3, then 2). Regression: the planner once panicked here.
 #[test]
-#[ignore = "planner bug: panics (subtract with overflow, search.rs take_out) while trying a unit that stands on a brick outside it"]
 fn regression_unit_off_the_plate_hanging_brick() {
     let (_, out) = run(hanging(), &defaults());
     assert_eq!(out.status, Status::Feasible);
@@ -294,10 +293,9 @@ fn regression_unit_off_the_plate_hanging_brick() {
 }
 
 /// Also on the plate: brick 2 stands on two touching pillars 0 and 1; the two 2x4 bricks 3 and
-/// 4 block each other, so the structure is infeasible, but the planner panics while it tries
-/// the units {2, 0} / {2, 1} (each stands on the other pillar).
+/// 4 block each other, so the structure is infeasible. Regression: the planner once panicked
+/// while it tried the units {2, 0} / {2, 1} (each stands on the other pillar).
 #[test]
-#[ignore = "planner bug: panics (subtract with overflow, search.rs take_out) while trying a unit that stands on a brick outside it"]
 fn regression_unit_standing_on_a_neighbour_on_the_plate() {
     let bricks = vec![
         b(0, 0, 2, 2, 0),
@@ -321,7 +319,6 @@ fn regression_unit_standing_on_a_neighbour_on_the_plate() {
 /// through units {0, 5} and {3, 4}). The planner labels brick 2 a dead end instead and takes
 /// 4 and 5 out first, to use 2 as the handle of unit {1, 2}.
 #[test]
-#[ignore = "planner bug: DeadEnd reported for the scan-first brick although an order (with units) goes on from there; the order found is not the contract's scan-order search"]
 fn regression_dead_end_from_which_an_order_goes_on() {
     let bricks = vec![
         b(6, 4, 2, 4, 0),
@@ -357,7 +354,6 @@ fn regression_dead_end_from_which_an_order_goes_on() {
 /// planner seems to minimise units over the whole order rather than prefer single bricks
 /// state by state.)
 #[test]
-#[ignore = "planner bug: a unit is taken where a single brick that passes rules 1-4 leads to an order (that brick is labelled DeadEnd)"]
 fn regression_unit_used_where_a_single_brick_leads_on() {
     let bricks = vec![
         b(3, 6, 2, 1, 0),
@@ -395,11 +391,10 @@ fn regression_unit_used_where_a_single_brick_leads_on() {
 /// Two touching 2x4 bricks 0 | 1 on the plate; 2 (4x2) stands on 1 overhanging to the left, 3
 /// on 2. The only way to free 1 is the unit {1, 2, 3}, but the unit's own plan cannot press 2
 /// onto 1 (2's centre, x = 2, lies outside 1's footprint, x 3..5): the structure is infeasible.
-/// In the test profile the planner panics (subtract with overflow, search.rs take_out); built
-/// without overflow checks (as in release) it answers Feasible with the unit's build order
-/// [1, 2, 3], which breaks rule 4 inside the unit.
+/// Regression: the planner once answered Feasible with the build order [1, 2, 3] (planning
+/// {2, 3} as a unit inside the unit, which the flat build order cannot show); a unit's own
+/// plan now uses single bricks only.
 #[test]
-#[ignore = "planner bug: panics (subtract with overflow, search.rs take_out) while trying a unit that stands on a brick outside it; without overflow checks it returns a unit build order that breaks rule 4"]
 fn regression_unit_build_order_breaks_rule_4() {
     let bricks = vec![
         b(5, 0, 2, 4, 0),
@@ -412,9 +407,8 @@ fn regression_unit_build_order_breaks_rule_4() {
 }
 
 /// Reference-7 lifted by one layer onto an 8x8 base brick: the same unit as on the plate,
-/// one layer up. The planner panics.
+/// one layer up. Regression: the planner once panicked here.
 #[test]
-#[ignore = "planner bug: panics (subtract with overflow, search.rs take_out) while trying a unit that stands on a brick outside it"]
 fn regression_reference_7_on_a_base_brick() {
     let lifted = vec![
         b(-1, 8, 2, 2, 1),

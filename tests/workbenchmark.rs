@@ -4,6 +4,9 @@
 
 use std::path::PathBuf;
 
+#[path = "support/validator.rs"]
+mod validator;
+
 use duplo_batch::model::{Catalog, TargetSpec};
 use duplo_batch::plan::{
     GraspMode, Outcome, PlanConfig, Rule, Stability, Status, name_ranks, plan_structure,
@@ -48,10 +51,13 @@ fn feasible(outcomes: &[Outcome]) -> usize {
     outcomes.iter().filter(|o| o.is_feasible()).count()
 }
 
-/// Every brick is placed exactly once, and an infeasible verdict explains every brick left.
-fn check_explained(spec: &TargetSpec, outcome: &Outcome) {
+/// A feasible plan passes the independent validator (every brick once, rules 1-5 at every
+/// step); an infeasible verdict explains every brick left.
+fn check_explained(spec: &TargetSpec, config: &PlanConfig, outcome: &Outcome) {
     match outcome.status {
         Status::Feasible => {
+            validator::validate(&spec.structure(), config, spec.stud_pitch_m, outcome)
+                .unwrap_or_else(|e| panic!("invalid plan: {e}"));
             let mut placed: Vec<usize> = outcome
                 .steps
                 .iter()
@@ -109,8 +115,8 @@ fn counts_with_units_of_two_match_the_exhaustive_search() {
                 "{}: --max-unit 3 lost it",
                 path.display()
             );
-            check_explained(spec, small);
-            check_explained(spec, big);
+            check_explained(spec, &with_units(2), small);
+            check_explained(spec, &with_units(3), big);
             // A unit is only used where no single-brick order exists.
             let singles = one[specs.iter().position(|(p, _)| p == path).unwrap()].is_feasible();
             assert_eq!(
@@ -136,7 +142,7 @@ fn all_400_with_short_grasps_and_the_footprint_hull() {
         let outcomes = plan_all(&specs, &config);
         assert_eq!(feasible(&outcomes), 100, "tier {tier}");
         for ((_, spec), o) in specs.iter().zip(&outcomes) {
-            check_explained(spec, o);
+            check_explained(spec, &config, o);
         }
     }
 }

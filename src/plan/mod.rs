@@ -13,7 +13,8 @@
 //! 4. Press stability: the press point (footprint centre) lies inside or on the convex hull of
 //!    the plate-layer footprints of what is already built.
 //! 5. Subassemblies: where no single brick works, a stud-connected unit of at most `max_unit`
-//!    bricks, planned on its own and pressed on as one step, carried by its top brick.
+//!    bricks, carried by one of its bricks g and pressed on as one step; it is planned on its
+//!    own lowest layer, brick by brick (no unit inside a unit), and built on the pick plate.
 //! 6. Backtracking; with nothing left to try, the structure is infeasible.
 
 mod bitset;

@@ -493,14 +493,16 @@ impl<'p> Search<'p> {
         uncovered && rests && self.press_stable(g, members)
     }
 
-    /// The unit's build order, planned as a structure of its own on its lowest layer.
+    /// The unit's build order, planned as a structure of its own on its lowest layer, one
+    /// brick at a time: it is built on the pick plate brick by brick, so its build order (the
+    /// plan's `subassembly`) is an executable sequence with nothing nested inside it.
     fn unit_plan(&mut self, members: &[usize]) -> Option<Vec<usize>> {
         let mut key = members.to_vec();
         key.sort_unstable();
         if let Some(plan) = self.unit_plans.get(&key) {
             return plan.clone();
         }
-        let mut sub = Search::new(self.problem, self.config, members, members.len() - 1);
+        let mut sub = Search::new(self.problem, self.config, members, 1);
         let plan = match sub.run() {
             Verdict::Feasible => sub.solution().map(|moves| {
                 moves
