@@ -61,13 +61,7 @@ fn check_explained(spec: &TargetSpec, config: &PlanConfig, outcome: &Outcome) {
             let mut placed: Vec<usize> = outcome
                 .steps
                 .iter()
-                .flat_map(|s| {
-                    if s.subassembly.is_empty() {
-                        vec![s.brick]
-                    } else {
-                        s.subassembly.clone()
-                    }
-                })
+                .flat_map(|s| s.placed().to_vec())
                 .collect();
             placed.sort_unstable();
             assert_eq!(placed, (0..spec.bricks.len()).collect::<Vec<_>>());

@@ -141,6 +141,17 @@ pub struct Step {
     pub press_point_doubled: [i64; 2],
 }
 
+impl Step {
+    /// The bricks this step puts in place: the brick, or the unit's bricks in build order.
+    pub fn placed(&self) -> &[usize] {
+        if self.subassembly.is_empty() {
+            std::slice::from_ref(&self.brick)
+        } else {
+            &self.subassembly
+        }
+    }
+}
+
 /// A brick that could not be taken at some point, and why.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Rejection {
