@@ -281,11 +281,10 @@ fn path_rejections(search: &mut Search<'_>, problem: &Problem, moves: &[Move]) -
             Move::Unit { .. } => problem.order.len(),
         };
         for &b in &problem.order[..limit] {
-            if !s.present().contains(b) {
+            if !s.present().contains(b) || s.is_covered(b) {
                 continue;
             }
             let (rule, by) = match s.blocked(b) {
-                Some(blocked) if blocked.rule == Rule::Covered => continue,
                 Some(blocked) => (blocked.rule, blocked.by),
                 None => (Rule::DeadEnd, Vec::new()),
             };

@@ -393,6 +393,11 @@ impl<'p> Search<'p> {
         None
     }
 
+    /// Rule 1: another present brick stands over `b`.
+    pub fn is_covered(&self, b: usize) -> bool {
+        self.covered[b] != 0
+    }
+
     pub fn present(&self) -> &BrickSet {
         &self.present
     }
