@@ -5,6 +5,7 @@
 //! Assembly-by-Disassembly.
 //!
 
+pub mod ingest;
 pub mod model;
 pub mod plan;
 

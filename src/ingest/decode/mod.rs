@@ -1,0 +1,53 @@
+//! Message decoding: definitions → type dictionary → decoders → values, typed messages, pixels.
+//!
+//! This module owns everything between a channel's raw message bytes (as the container
+//! readers in [`crate::ingest`] hand them out) and decoded data; it does no file I/O (the
+//! standard definitions of `schemas/ros/` are embedded with `include_str!`).
+//!
+//! | module | owns |
+//! |---|---|
+//! | [`msgdef`] | `ros2msg`, `ros1msg` and `ros2idl` text → [`TypeDict`], errors with line and column |
+//! | [`layout`] | a dictionary resolved into the [`StructLayout`] tree the decoders walk |
+//! | `wire` | the CDR / ROS 1 byte cursor (encapsulation, byte order, alignment, lengths) |
+//! | `dynamic` | [`Decoder`]: bytes → [`Value`] tree, driven by the definition alone |
+//! | [`value`] | the [`Value`] tree |
+//! | [`registry`] | a channel's schema or the shipped definitions → [`Decoder`] |
+//! | [`error`] | [`DecodeError`] |
+//!
+//! ```
+//! use duplo_batch::ingest::decode::{ChannelSchema, Registry};
+//! let registry = Registry::shared()?;
+//! let channel = ChannelSchema {
+//!     type_name: "std_msgs/msg/String",
+//!     message_encoding: "cdr",
+//!     schema_encoding: "ros2msg",
+//!     schema: b"string data\n",
+//! };
+//! let decoder = registry.decoder_for(&channel)?;
+//! let value = decoder.decode(&[0, 1, 0, 0, 3, 0, 0, 0, b'h', b'i', 0])?;
+//! assert_eq!(value.path("data").and_then(|v| v.as_str()), Some("hi"));
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
+//!
+//! Why not `re_ros_msg` + `re_cdr` (DEPENDENCIES.md): `re_ros_msg` parses `ros2msg` text only
+//! — no `ros1msg` (`time`, `duration`, `Header`, ROS 1 string constants), no `ros2idl` — and
+//! the CDR side does not read the encapsulation header (so no big-endian messages); neither
+//! decodes ROS 1 serialization. We need all of those and one decoder that bounds every length
+//! against the bytes left and names the field and offset of a failure, so parser and
+//! decoders are written here (about the size of the missing parts alone).
+
+pub mod dynamic;
+pub mod error;
+pub mod layout;
+pub mod msgdef;
+pub mod registry;
+pub mod value;
+mod wire;
+
+pub use dynamic::Decoder;
+pub use error::DecodeError;
+pub use layout::{Elem, FieldLayout, StructLayout};
+pub use msgdef::{DefinitionError, TypeDict};
+pub use registry::{ChannelSchema, Registry};
+pub use value::{Struct, Value};
+pub use wire::WireFormat;
