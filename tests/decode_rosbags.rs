@@ -1,0 +1,266 @@
+//! Ground truth from outside: Python `rosbags` serialises messages of every standard type
+//! (CDR little- and big-endian, ROS 1) with pseudo-random values, and our definition-driven
+//! decoder must read the same values back, field by field, from the definition text rosbags
+//! writes for each type. `DUPLO_PYTHON` (set by `scripts/test`) must name a Python with
+//! `rosbags` installed: without it these tests fail, they do not skip.
+
+use std::process::Command;
+use std::sync::OnceLock;
+
+use anyhow::{Context, Result, bail};
+use duplo_batch::ingest::decode::{ChannelSchema, Registry, Value};
+use serde_json::Value as J;
+
+/// One message as rosbags serialised it.
+#[derive(Debug, serde::Deserialize)]
+pub struct Case {
+    #[serde(rename = "type")]
+    pub type_name: String,
+    pub format: String,
+    pub big_endian: bool,
+    pub schema_encoding: String,
+    pub schema: String,
+    pub hex: String,
+    pub value: J,
+}
+
+impl Case {
+    pub fn bytes(&self) -> Vec<u8> {
+        (0..self.hex.len() / 2)
+            .map(|i| u8::from_str_radix(&self.hex[2 * i..2 * i + 2], 16).unwrap_or(0))
+            .collect()
+    }
+
+    fn label(&self) -> String {
+        let order = if self.big_endian { "BE" } else { "LE" };
+        format!("{} ({} {order})", self.type_name, self.format)
+    }
+}
+
+fn run_peer() -> Result<Vec<Case>> {
+    let python = std::env::var("DUPLO_PYTHON").context(
+        "DUPLO_PYTHON is not set: run scripts/test, or point it at a Python with rosbags",
+    )?;
+    let script = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/tests/peers/rosbags_serialize.py"
+    );
+    let out = Command::new(&python)
+        .arg(script)
+        .output()
+        .with_context(|| format!("running {python} {script}"))?;
+    if !out.status.success() {
+        bail!("{script} failed: {}", String::from_utf8_lossy(&out.stderr));
+    }
+    Ok(serde_json::from_slice(&out.stdout)?)
+}
+
+fn cases() -> &'static [Case] {
+    static CASES: OnceLock<Vec<Case>> = OnceLock::new();
+    CASES.get_or_init(|| run_peer().unwrap_or_else(|e| panic!("rosbags peer: {e:#}")))
+}
+
+/// Differences between our value and rosbags' JSON, as `path: what` lines.
+fn compare(ours: &Value, theirs: &J, path: &str, errs: &mut Vec<String>) {
+    let mismatch =
+        |errs: &mut Vec<String>| errs.push(format!("{path}: ours {ours:?}, rosbags {theirs}"));
+    match (ours, theirs) {
+        (Value::Struct(s), J::Object(m)) => {
+            let dummy = "structure_needs_at_least_one_member";
+            let ours_names: Vec<&str> = s
+                .fields
+                .iter()
+                .map(|(n, _)| &**n)
+                .filter(|n| *n != dummy)
+                .collect();
+            let mut theirs_names: Vec<&str> = m
+                .keys()
+                .map(String::as_str)
+                .filter(|n| *n != dummy)
+                .collect();
+            let mut sorted = ours_names.clone();
+            sorted.sort_unstable();
+            theirs_names.sort_unstable();
+            if sorted != theirs_names {
+                errs.push(format!(
+                    "{path}: fields {ours_names:?} vs rosbags {theirs_names:?}"
+                ));
+                return;
+            }
+            for (name, value) in &s.fields {
+                if let Some(t) = m.get(&**name) {
+                    compare(value, t, &format!("{path}.{name}"), errs);
+                }
+            }
+        }
+        (Value::Bytes(b), J::Array(a)) if b.len() == a.len() => {
+            for (i, (v, t)) in b.iter().zip(a).enumerate() {
+                compare(&Value::U8(*v), t, &format!("{path}[{i}]"), errs);
+            }
+        }
+        (Value::Array(items), J::Array(a)) if items.len() == a.len() => {
+            for (i, (v, t)) in items.iter().zip(a).enumerate() {
+                compare(v, t, &format!("{path}[{i}]"), errs);
+            }
+        }
+        (Value::Time { sec, nsec }, J::Object(m)) => {
+            if m.get("sec").and_then(J::as_u64) != Some((*sec).into())
+                || m.get("nanosec").and_then(J::as_u64) != Some((*nsec).into())
+            {
+                mismatch(errs);
+            }
+        }
+        (Value::Duration { sec, nsec }, J::Object(m)) => {
+            if m.get("sec").and_then(J::as_i64) != Some((*sec).into())
+                || m.get("nanosec").and_then(J::as_i64) != Some((*nsec).into())
+            {
+                mismatch(errs);
+            }
+        }
+        (Value::String(s), J::String(t)) if s == t => {}
+        (Value::Bool(b), J::Bool(t)) if b == t => {}
+        (Value::F32(v), J::Number(n)) if n.as_f64().map(|t| t as f32) == Some(*v) => {}
+        (Value::F64(v), J::Number(n)) if n.as_f64().is_some_and(|t| close(t, *v)) => {}
+        (Value::U64(v), J::Number(n)) if n.as_u64() == Some(*v) => {}
+        // rosbags reads `byte` as int8, ROS 2 (and we) as an octet: compare the bit pattern.
+        (Value::U8(v), J::Number(n))
+            if n.as_i64()
+                .is_some_and(|t| t == i64::from(*v) || t + 256 == i64::from(*v)) => {}
+        (v, J::Number(n)) if v.as_i64().is_some() && v.as_i64() == n.as_i64() => {}
+        _ => mismatch(errs),
+    }
+}
+
+/// serde_json may parse a decimal one unit in the last place away from Python's `repr`.
+fn close(a: f64, b: f64) -> bool {
+    a == b || (a - b).abs() <= a.abs().max(b.abs()) * 4.0 * f64::EPSILON
+}
+
+fn channel(case: &Case) -> ChannelSchema<'_> {
+    ChannelSchema {
+        type_name: &case.type_name,
+        message_encoding: &case.format,
+        schema_encoding: &case.schema_encoding,
+        schema: case.schema.as_bytes(),
+    }
+}
+
+/// Decodes every case through `schema_of` and returns (decoded count, failures).
+fn check_all<'a>(
+    select: impl Fn(&Case) -> bool,
+    schema_of: impl Fn(&'a Case) -> Option<ChannelSchema<'a>>,
+) -> (usize, Vec<String>) {
+    let registry = Registry::shared().expect("shipped definitions parse");
+    let mut failures = Vec::new();
+    let mut checked = 0;
+    for case in cases().iter().filter(|c| select(c)) {
+        let Some(ch) = schema_of(case) else { continue };
+        let decoded = registry
+            .decoder_for(&ch)
+            .map_err(|e| e.to_string())
+            .and_then(|d| d.decode(&case.bytes()).map_err(|e| e.to_string()));
+        match decoded {
+            Ok(value) => {
+                let mut errs = Vec::new();
+                compare(&value, &case.value, "", &mut errs);
+                failures.extend(errs.into_iter().map(|e| format!("{}: {e}", case.label())));
+            }
+            Err(e) => failures.push(format!("{}: {e}", case.label())),
+        }
+        checked += 1;
+    }
+    (checked, failures)
+}
+
+fn assert_clean(what: &str, checked: usize, failures: &[String], at_least: usize) {
+    assert!(
+        failures.is_empty(),
+        "{what}: {} of {checked} differ:\n{}",
+        failures.len(),
+        failures
+            .iter()
+            .take(15)
+            .cloned()
+            .collect::<Vec<_>>()
+            .join("\n")
+    );
+    assert!(checked >= at_least, "{what}: only {checked} cases checked");
+}
+
+#[test]
+fn cdr_little_endian_values_match_rosbags() {
+    let (n, f) = check_all(|c| c.format == "cdr" && !c.big_endian, |c| Some(channel(c)));
+    assert_clean("CDR LE", n, &f, 100);
+}
+
+#[test]
+fn cdr_big_endian_values_match_rosbags() {
+    let (n, f) = check_all(|c| c.format == "cdr" && c.big_endian, |c| Some(channel(c)));
+    assert_clean("CDR BE", n, &f, 100);
+}
+
+#[test]
+fn ros1_values_match_rosbags() {
+    let (n, f) = check_all(|c| c.format == "ros1", |c| Some(channel(c)));
+    assert_clean("ROS 1", n, &f, 100);
+}
+
+#[test]
+fn shipped_definitions_decode_what_rosbags_writes() {
+    let registry = Registry::shared().expect("shipped");
+    let (n, f) = check_all(
+        |c| c.format == "cdr" && registry.shipped().get(&c.type_name).is_some(),
+        |c| {
+            Some(ChannelSchema {
+                schema_encoding: "",
+                schema: b"",
+                ..channel(c)
+            })
+        },
+    );
+    // std_msgs, geometry_msgs, sensor_msgs, tf2_msgs and builtin_interfaces, both byte orders.
+    assert_clean("shipped definitions", n, &f, 150);
+}
+
+#[test]
+fn the_peer_covers_the_types_the_pipeline_reads() {
+    for ty in [
+        "sensor_msgs/msg/Image",
+        "sensor_msgs/msg/CompressedImage",
+        "sensor_msgs/msg/CameraInfo",
+        "sensor_msgs/msg/JointState",
+        "tf2_msgs/msg/TFMessage",
+        "duplo_test/msg/Extra",
+    ] {
+        for (format, big) in [("cdr", false), ("cdr", true), ("ros1", false)] {
+            assert!(
+                cases()
+                    .iter()
+                    .any(|c| c.type_name == ty && c.format == format && c.big_endian == big),
+                "{ty} {format} big_endian={big} missing"
+            );
+        }
+    }
+}
+
+#[test]
+fn every_truncated_sensor_message_is_an_error() {
+    let registry = Registry::shared().expect("shipped");
+    let mut checked = 0;
+    for case in cases()
+        .iter()
+        .filter(|c| c.type_name.starts_with("sensor_msgs/"))
+    {
+        let decoder = registry.decoder_for(&channel(case)).expect("decoder");
+        let bytes = case.bytes();
+        for end in 0..bytes.len() {
+            assert!(
+                decoder.decode(&bytes[..end]).is_err(),
+                "{} cut at {end}",
+                case.label()
+            );
+            checked += 1;
+        }
+    }
+    assert!(checked > 1000, "{checked}");
+}
