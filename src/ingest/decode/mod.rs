@@ -12,6 +12,8 @@
 //! | `dynamic` | [`Decoder`]: bytes → [`Value`] tree, driven by the definition alone |
 //! | [`value`] | the [`Value`] tree |
 //! | [`registry`] | a channel's schema or the shipped definitions → [`Decoder`] |
+//! | [`image`] | raw and compressed (JPEG, PNG, compressedDepth) images → [`Pixels`] |
+//! | [`typed`] | direct decoders for Image, CompressedImage, CameraInfo, JointState, TFMessage |
 //! | [`error`] | [`DecodeError`] |
 //!
 //! ```
@@ -38,16 +40,23 @@
 
 pub mod dynamic;
 pub mod error;
+pub mod image;
 pub mod layout;
 pub mod msgdef;
 pub mod registry;
+pub mod typed;
 pub mod value;
 mod wire;
 
 pub use dynamic::Decoder;
 pub use error::DecodeError;
+pub use image::{ImageError, Pixels, compressed_pixels, raw_pixels};
 pub use layout::{Elem, FieldLayout, StructLayout};
 pub use msgdef::{DefinitionError, TypeDict};
 pub use registry::{ChannelSchema, Registry};
+pub use typed::{
+    CameraInfo, CompressedImage, Header, Image, JointState, TfMessage, TransformStamped,
+    TypedMessage,
+};
 pub use value::{Struct, Value};
 pub use wire::WireFormat;

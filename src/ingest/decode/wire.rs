@@ -84,6 +84,10 @@ impl<'a> Cursor<'a> {
         }
     }
 
+    pub(crate) fn format(&self) -> WireFormat {
+        self.format
+    }
+
     pub(crate) fn offset(&self) -> usize {
         self.pos
     }

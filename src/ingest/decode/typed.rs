@@ -1,0 +1,389 @@
+//! Typed fast paths: the messages every stage reads, decoded straight into Rust structs.
+//!
+//! No value tree and no definition: the field order and types are those of the ROS 2 Humble
+//! definitions (CDR) and their ROS 1 counterparts (whose only wire difference among these
+//! types is `std_msgs/Header`: `uint32 seq` before a `time stamp`). Each decoder is checked
+//! against the dynamic decoder on the same bytes (`tests/decode_rosbags.rs`). Times are
+//! converted to `i64` nanoseconds (`stamp_nanos`), as everywhere in duplo-batch.
+
+use super::error::{DecodeError, WireError};
+use super::wire::{Cursor, WireFormat};
+
+/// A message type with a typed decoder.
+pub trait TypedMessage: Sized {
+    /// Canonical ROS 2 type name.
+    const TYPE_NAME: &'static str;
+
+    /// Reads the message's fields from a cursor.
+    #[doc(hidden)]
+    fn read(r: &mut Reader<'_, '_>) -> Result<Self, DecodeError>;
+
+    /// Decodes one message (CDR bytes include the 4-byte encapsulation header).
+    fn decode(bytes: &[u8], format: WireFormat) -> Result<Self, DecodeError> {
+        let mut cursor = match format {
+            WireFormat::Cdr => Cursor::cdr(bytes, Self::TYPE_NAME)?,
+            WireFormat::Ros1 => Cursor::ros1(bytes),
+        };
+        let msg = Self::read(&mut Reader {
+            c: &mut cursor,
+            type_name: Self::TYPE_NAME,
+        })?;
+        cursor.finish(Self::TYPE_NAME)?;
+        Ok(msg)
+    }
+}
+
+/// A cursor that names the type and field of every failure.
+#[doc(hidden)]
+pub struct Reader<'c, 'a> {
+    c: &'c mut Cursor<'a>,
+    type_name: &'static str,
+}
+
+impl<'a> Reader<'_, 'a> {
+    fn ctx<T>(&self, r: Result<T, WireError>, field: &str) -> Result<T, DecodeError> {
+        r.map_err(|e| e.at(self.type_name, field))
+    }
+
+    fn u32(&mut self, field: &str) -> Result<u32, DecodeError> {
+        let r = self.c.u32();
+        self.ctx(r, field)
+    }
+
+    fn i32(&mut self, field: &str) -> Result<i32, DecodeError> {
+        let r = self.c.i32();
+        self.ctx(r, field)
+    }
+
+    fn f64(&mut self, field: &str) -> Result<f64, DecodeError> {
+        let r = self.c.f64();
+        self.ctx(r, field)
+    }
+
+    fn u8(&mut self, field: &str) -> Result<u8, DecodeError> {
+        let r = self.c.u8();
+        self.ctx(r, field)
+    }
+
+    fn string(&mut self, field: &str) -> Result<String, DecodeError> {
+        let r = self.c.string(None, false);
+        self.ctx(r, field)
+    }
+
+    fn bytes(&mut self, field: &str) -> Result<Vec<u8>, DecodeError> {
+        let r = self
+            .c
+            .seq_len(1, None)
+            .and_then(|n| self.c.take(n))
+            .map(<[u8]>::to_vec);
+        self.ctx(r, field)
+    }
+
+    fn f64_seq(&mut self, field: &str) -> Result<Vec<f64>, DecodeError> {
+        let n = {
+            let r = self.c.seq_len(8, None);
+            self.ctx(r, field)?
+        };
+        (0..n).map(|_| self.f64(field)).collect()
+    }
+
+    fn f64_array<const N: usize>(&mut self, field: &str) -> Result<[f64; N], DecodeError> {
+        let mut out = [0.0; N];
+        for v in &mut out {
+            *v = self.f64(field)?;
+        }
+        Ok(out)
+    }
+
+    fn string_seq(&mut self, field: &str) -> Result<Vec<String>, DecodeError> {
+        let n = {
+            let r = self.c.seq_len(4, None);
+            self.ctx(r, field)?
+        };
+        (0..n).map(|_| self.string(field)).collect()
+    }
+
+    /// `std_msgs/Header` in this wire's flavor.
+    fn header(&mut self) -> Result<Header, DecodeError> {
+        let seq = match self.c.format() {
+            WireFormat::Ros1 => Some(self.u32("header.seq")?),
+            WireFormat::Cdr => None,
+        };
+        let stamp_nanos = self.stamp("header.stamp")?;
+        let frame_id = self.string("header.frame_id")?;
+        Ok(Header {
+            stamp_nanos,
+            frame_id,
+            seq,
+        })
+    }
+
+    /// ROS 2 `builtin_interfaces/Time` (int32 sec, uint32 nanosec) or ROS 1 `time` (two u32).
+    fn stamp(&mut self, field: &str) -> Result<i64, DecodeError> {
+        let sec = match self.c.format() {
+            WireFormat::Cdr => i64::from(self.i32(field)?),
+            WireFormat::Ros1 => i64::from(self.u32(field)?),
+        };
+        let nsec = i64::from(self.u32(field)?);
+        Ok(sec * 1_000_000_000 + nsec)
+    }
+}
+
+/// `std_msgs/Header`.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Header {
+    /// Nanoseconds since the Unix epoch.
+    pub stamp_nanos: i64,
+    pub frame_id: String,
+    /// ROS 1 only.
+    pub seq: Option<u32>,
+}
+
+/// `sensor_msgs/Image`: raw pixels, rows `step` bytes apart.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Image {
+    pub header: Header,
+    pub height: u32,
+    pub width: u32,
+    pub encoding: String,
+    pub is_bigendian: bool,
+    pub step: u32,
+    pub data: Vec<u8>,
+}
+
+impl TypedMessage for Image {
+    const TYPE_NAME: &'static str = "sensor_msgs/msg/Image";
+
+    fn read(r: &mut Reader<'_, '_>) -> Result<Self, DecodeError> {
+        Ok(Self {
+            header: r.header()?,
+            height: r.u32("height")?,
+            width: r.u32("width")?,
+            encoding: r.string("encoding")?,
+            is_bigendian: r.u8("is_bigendian")? != 0,
+            step: r.u32("step")?,
+            data: r.bytes("data")?,
+        })
+    }
+}
+
+/// `sensor_msgs/CompressedImage`: `format` is e.g. `jpeg`, `png`, `16UC1; compressedDepth png`.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct CompressedImage {
+    pub header: Header,
+    pub format: String,
+    pub data: Vec<u8>,
+}
+
+impl TypedMessage for CompressedImage {
+    const TYPE_NAME: &'static str = "sensor_msgs/msg/CompressedImage";
+
+    fn read(r: &mut Reader<'_, '_>) -> Result<Self, DecodeError> {
+        Ok(Self {
+            header: r.header()?,
+            format: r.string("format")?,
+            data: r.bytes("data")?,
+        })
+    }
+}
+
+/// `sensor_msgs/RegionOfInterest`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct RegionOfInterest {
+    pub x_offset: u32,
+    pub y_offset: u32,
+    pub height: u32,
+    pub width: u32,
+    pub do_rectify: bool,
+}
+
+/// `sensor_msgs/CameraInfo` (ROS 1 spells `d k r p` as `D K R P`; same wire layout).
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct CameraInfo {
+    pub header: Header,
+    pub height: u32,
+    pub width: u32,
+    pub distortion_model: String,
+    pub d: Vec<f64>,
+    /// Row-major 3x3 intrinsics.
+    pub k: [f64; 9],
+    pub r: [f64; 9],
+    /// Row-major 3x4 projection.
+    pub p: [f64; 12],
+    pub binning_x: u32,
+    pub binning_y: u32,
+    pub roi: RegionOfInterest,
+}
+
+impl TypedMessage for CameraInfo {
+    const TYPE_NAME: &'static str = "sensor_msgs/msg/CameraInfo";
+
+    fn read(r: &mut Reader<'_, '_>) -> Result<Self, DecodeError> {
+        Ok(Self {
+            header: r.header()?,
+            height: r.u32("height")?,
+            width: r.u32("width")?,
+            distortion_model: r.string("distortion_model")?,
+            d: r.f64_seq("d")?,
+            k: r.f64_array("k")?,
+            r: r.f64_array("r")?,
+            p: r.f64_array("p")?,
+            binning_x: r.u32("binning_x")?,
+            binning_y: r.u32("binning_y")?,
+            roi: RegionOfInterest {
+                x_offset: r.u32("roi.x_offset")?,
+                y_offset: r.u32("roi.y_offset")?,
+                height: r.u32("roi.height")?,
+                width: r.u32("roi.width")?,
+                do_rectify: r.u8("roi.do_rectify")? != 0,
+            },
+        })
+    }
+}
+
+/// `sensor_msgs/JointState`: radians (or metres), rad/s, N·m; arrays may be empty.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct JointState {
+    pub header: Header,
+    pub name: Vec<String>,
+    pub position: Vec<f64>,
+    pub velocity: Vec<f64>,
+    pub effort: Vec<f64>,
+}
+
+impl TypedMessage for JointState {
+    const TYPE_NAME: &'static str = "sensor_msgs/msg/JointState";
+
+    fn read(r: &mut Reader<'_, '_>) -> Result<Self, DecodeError> {
+        Ok(Self {
+            header: r.header()?,
+            name: r.string_seq("name")?,
+            position: r.f64_seq("position")?,
+            velocity: r.f64_seq("velocity")?,
+            effort: r.f64_seq("effort")?,
+        })
+    }
+}
+
+/// `geometry_msgs/TransformStamped`: the pose of `child_frame_id` in `header.frame_id`.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct TransformStamped {
+    pub header: Header,
+    pub child_frame_id: String,
+    /// Metres.
+    pub translation: [f64; 3],
+    /// Quaternion x, y, z, w.
+    pub rotation: [f64; 4],
+}
+
+/// `tf2_msgs/TFMessage`.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct TfMessage {
+    pub transforms: Vec<TransformStamped>,
+}
+
+impl TypedMessage for TfMessage {
+    const TYPE_NAME: &'static str = "tf2_msgs/msg/TFMessage";
+
+    fn read(r: &mut Reader<'_, '_>) -> Result<Self, DecodeError> {
+        // Header (>= 12 bytes) + child_frame_id (4) + 7 float64.
+        const MIN_TRANSFORM: usize = 12 + 4 + 56;
+        let n = {
+            let res = r.c.seq_len(MIN_TRANSFORM, None);
+            r.ctx(res, "transforms")?
+        };
+        let mut transforms = Vec::with_capacity(n);
+        for i in 0..n {
+            let t = read_transform(r).map_err(|e| e.prefixed(&format!("transforms[{i}].")))?;
+            transforms.push(t);
+        }
+        Ok(Self { transforms })
+    }
+}
+
+fn read_transform(r: &mut Reader<'_, '_>) -> Result<TransformStamped, DecodeError> {
+    Ok(TransformStamped {
+        header: r.header()?,
+        child_frame_id: r.string("child_frame_id")?,
+        translation: r.f64_array("transform.translation")?,
+        rotation: r.f64_array("transform.rotation")?,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn cdr_joint_state() -> Vec<u8> {
+        let mut b = vec![0, 1, 0, 0];
+        b.extend(7i32.to_le_bytes());
+        b.extend(5u32.to_le_bytes());
+        b.extend(2u32.to_le_bytes());
+        b.extend(b"b\0");
+        b.extend([0, 0]);
+        b.extend(1u32.to_le_bytes());
+        b.extend(3u32.to_le_bytes());
+        b.extend(b"j1\0");
+        b.push(0);
+        b.extend(1u32.to_le_bytes());
+        b.extend(0.5f64.to_le_bytes());
+        b.extend(0u32.to_le_bytes());
+        b.extend(0u32.to_le_bytes());
+        b
+    }
+
+    #[test]
+    fn joint_state_decodes_from_cdr() {
+        let js = JointState::decode(&cdr_joint_state(), WireFormat::Cdr).expect("decodes");
+        assert_eq!(js.header.stamp_nanos, 7_000_000_005);
+        assert_eq!(js.header.frame_id, "b");
+        assert_eq!(js.name, ["j1"]);
+        assert_eq!(js.position, [0.5]);
+        assert!(js.velocity.is_empty() && js.effort.is_empty());
+    }
+
+    #[test]
+    fn truncated_typed_messages_name_the_field() {
+        let bytes = cdr_joint_state();
+        let err =
+            JointState::decode(&bytes[..bytes.len() - 2], WireFormat::Cdr).expect_err("short");
+        assert_eq!(err.field(), Some("effort"));
+        for end in 0..bytes.len() {
+            assert!(
+                JointState::decode(&bytes[..end], WireFormat::Cdr).is_err(),
+                "{end}"
+            );
+        }
+    }
+
+    #[test]
+    fn tf_counts_that_cannot_fit_are_rejected() {
+        let bytes = [0, 1, 0, 0, 0xff, 0xff, 0, 0, 1, 2, 3];
+        let err = TfMessage::decode(&bytes, WireFormat::Cdr).expect_err("lying count");
+        assert!(
+            matches!(err, DecodeError::LengthExceedsData { length: 0xffff, .. }),
+            "{err}"
+        );
+    }
+
+    #[test]
+    fn ros1_headers_carry_seq_and_unsigned_seconds() {
+        let mut b = Vec::new();
+        b.extend(9u32.to_le_bytes());
+        b.extend(3_000_000_000u32.to_le_bytes());
+        b.extend(1u32.to_le_bytes());
+        b.extend(0u32.to_le_bytes());
+        b.extend(4u32.to_le_bytes());
+        b.extend(b"png!");
+        b.extend(0u32.to_le_bytes());
+        let img = CompressedImage::decode(&b, WireFormat::Ros1).expect("decodes");
+        assert_eq!(img.header.seq, Some(9));
+        assert_eq!(img.header.stamp_nanos, 3_000_000_000 * 1_000_000_000 + 1);
+        assert_eq!(img.format, "png!");
+        b.push(1);
+        assert!(matches!(
+            CompressedImage::decode(&b, WireFormat::Ros1),
+            Err(DecodeError::TrailingBytes { .. })
+        ));
+    }
+}
