@@ -4,145 +4,18 @@
 //! writes for each type. `DUPLO_PYTHON` (set by `scripts/test`) must name a Python with
 //! `rosbags` installed: without it these tests fail, they do not skip.
 
-use std::process::Command;
+mod common;
+
 use std::sync::OnceLock;
 
-use anyhow::{Context, Result, bail};
-use duplo_batch::ingest::decode::{ChannelSchema, Registry, Value};
-use serde_json::Value as J;
-
-/// One message as rosbags serialised it.
-#[derive(Debug, serde::Deserialize)]
-pub struct Case {
-    #[serde(rename = "type")]
-    pub type_name: String,
-    pub format: String,
-    pub big_endian: bool,
-    pub schema_encoding: String,
-    pub schema: String,
-    pub hex: String,
-    pub value: J,
-}
-
-impl Case {
-    pub fn bytes(&self) -> Vec<u8> {
-        (0..self.hex.len() / 2)
-            .map(|i| u8::from_str_radix(&self.hex[2 * i..2 * i + 2], 16).unwrap_or(0))
-            .collect()
-    }
-
-    fn label(&self) -> String {
-        let order = if self.big_endian { "BE" } else { "LE" };
-        format!("{} ({} {order})", self.type_name, self.format)
-    }
-}
-
-fn run_peer() -> Result<Vec<Case>> {
-    let python = std::env::var("DUPLO_PYTHON").context(
-        "DUPLO_PYTHON is not set: run scripts/test, or point it at a Python with rosbags",
-    )?;
-    let script = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/tests/peers/rosbags_serialize.py"
-    );
-    let out = Command::new(&python)
-        .arg(script)
-        .output()
-        .with_context(|| format!("running {python} {script}"))?;
-    if !out.status.success() {
-        bail!("{script} failed: {}", String::from_utf8_lossy(&out.stderr));
-    }
-    Ok(serde_json::from_slice(&out.stdout)?)
-}
+use common::{Case, channel, compare, run_peer};
+use duplo_batch::ingest::decode::{ChannelSchema, Registry};
 
 fn cases() -> &'static [Case] {
     static CASES: OnceLock<Vec<Case>> = OnceLock::new();
-    CASES.get_or_init(|| run_peer().unwrap_or_else(|e| panic!("rosbags peer: {e:#}")))
-}
-
-/// Differences between our value and rosbags' JSON, as `path: what` lines.
-fn compare(ours: &Value, theirs: &J, path: &str, errs: &mut Vec<String>) {
-    let mismatch =
-        |errs: &mut Vec<String>| errs.push(format!("{path}: ours {ours:?}, rosbags {theirs}"));
-    match (ours, theirs) {
-        (Value::Struct(s), J::Object(m)) => {
-            let dummy = "structure_needs_at_least_one_member";
-            let ours_names: Vec<&str> = s
-                .fields
-                .iter()
-                .map(|(n, _)| &**n)
-                .filter(|n| *n != dummy)
-                .collect();
-            let mut theirs_names: Vec<&str> = m
-                .keys()
-                .map(String::as_str)
-                .filter(|n| *n != dummy)
-                .collect();
-            let mut sorted = ours_names.clone();
-            sorted.sort_unstable();
-            theirs_names.sort_unstable();
-            if sorted != theirs_names {
-                errs.push(format!(
-                    "{path}: fields {ours_names:?} vs rosbags {theirs_names:?}"
-                ));
-                return;
-            }
-            for (name, value) in &s.fields {
-                if let Some(t) = m.get(&**name) {
-                    compare(value, t, &format!("{path}.{name}"), errs);
-                }
-            }
-        }
-        (Value::Bytes(b), J::Array(a)) if b.len() == a.len() => {
-            for (i, (v, t)) in b.iter().zip(a).enumerate() {
-                compare(&Value::U8(*v), t, &format!("{path}[{i}]"), errs);
-            }
-        }
-        (Value::Array(items), J::Array(a)) if items.len() == a.len() => {
-            for (i, (v, t)) in items.iter().zip(a).enumerate() {
-                compare(v, t, &format!("{path}[{i}]"), errs);
-            }
-        }
-        (Value::Time { sec, nsec }, J::Object(m)) => {
-            if m.get("sec").and_then(J::as_u64) != Some((*sec).into())
-                || m.get("nanosec").and_then(J::as_u64) != Some((*nsec).into())
-            {
-                mismatch(errs);
-            }
-        }
-        (Value::Duration { sec, nsec }, J::Object(m)) => {
-            if m.get("sec").and_then(J::as_i64) != Some((*sec).into())
-                || m.get("nanosec").and_then(J::as_i64) != Some((*nsec).into())
-            {
-                mismatch(errs);
-            }
-        }
-        (Value::String(s), J::String(t)) if s == t => {}
-        (Value::Bool(b), J::Bool(t)) if b == t => {}
-        (Value::F32(v), J::Number(n)) if n.as_f64().map(|t| t as f32) == Some(*v) => {}
-        (Value::F64(v), J::Number(n)) if n.as_f64().is_some_and(|t| close(t, *v)) => {}
-        (Value::U64(v), J::Number(n)) if n.as_u64() == Some(*v) => {}
-        // rosbags reads `byte` as int8, ROS 2 (and we) as an octet: compare the bit pattern.
-        (Value::U8(v), J::Number(n))
-            if n.as_i64()
-                .is_some_and(|t| t == i64::from(*v) || t + 256 == i64::from(*v)) => {}
-        (v, J::Number(n)) if v.as_i64().is_some() && v.as_i64() == n.as_i64() => {}
-        _ => mismatch(errs),
-    }
-}
-
-/// serde_json may parse a decimal one unit in the last place away from Python's `repr`.
-fn close(a: f64, b: f64) -> bool {
-    a == b || (a - b).abs() <= a.abs().max(b.abs()) * 4.0 * f64::EPSILON
-}
-
-fn channel(case: &Case) -> ChannelSchema<'_> {
-    ChannelSchema {
-        type_name: &case.type_name,
-        message_encoding: &case.format,
-        schema_encoding: &case.schema_encoding,
-        schema: case.schema.as_bytes(),
-    }
+    CASES.get_or_init(|| {
+        run_peer("rosbags_serialize.py", &[]).unwrap_or_else(|e| panic!("rosbags peer: {e:#}"))
+    })
 }
 
 /// Decodes every case through `schema_of` and returns (decoded count, failures).
@@ -162,7 +35,11 @@ fn check_all<'a>(
         match decoded {
             Ok(value) => {
                 let mut errs = Vec::new();
-                compare(&value, &case.value, "", &mut errs);
+                let theirs = case
+                    .value
+                    .as_ref()
+                    .expect("rosbags wrote it, so it has a value");
+                compare(&value, theirs, "", &mut errs);
                 failures.extend(errs.into_iter().map(|e| format!("{}: {e}", case.label())));
             }
             Err(e) => failures.push(format!("{}: {e}", case.label())),
