@@ -1,7 +1,9 @@
 //! Ground truth from outside: Python `rosbags` serialises messages of every standard type
 //! (CDR little- and big-endian, ROS 1) with pseudo-random values, and our definition-driven
 //! decoder must read the same values back, field by field, from the definition text rosbags
-//! writes for each type. `DUPLO_PYTHON` (set by `scripts/test`) must name a Python with
+//! writes for each type — `.msg` text, and `ros2idl` text in rosbag2's layout generated the
+//! way `rosidl_adapter` writes it (checked against rosbags' own IDL parser by the peer
+//! script). `DUPLO_PYTHON` (set by `scripts/test`) must name a Python with
 //! `rosbags` installed: without it these tests fail, they do not skip.
 
 mod common;
@@ -18,6 +20,13 @@ fn cases() -> &'static [Case] {
     })
 }
 
+fn idl_cases() -> &'static [Case] {
+    static CASES: OnceLock<Vec<Case>> = OnceLock::new();
+    CASES.get_or_init(|| {
+        run_peer("rosbags_idl.py", &[]).unwrap_or_else(|e| panic!("rosbags IDL peer: {e:#}"))
+    })
+}
+
 /// Decodes every case through `schema_of` and returns (decoded count, failures).
 fn check_all<'a>(
     select: impl Fn(&Case) -> bool,
@@ -26,7 +35,7 @@ fn check_all<'a>(
     let registry = Registry::shared().expect("shipped definitions parse");
     let mut failures = Vec::new();
     let mut checked = 0;
-    for case in cases().iter().filter(|c| select(c)) {
+    for case in cases().iter().chain(idl_cases()).filter(|c| select(c)) {
         let Some(ch) = schema_of(case) else { continue };
         let decoded = registry
             .decoder_for(&ch)
@@ -64,16 +73,52 @@ fn assert_clean(what: &str, checked: usize, failures: &[String], at_least: usize
     assert!(checked >= at_least, "{what}: only {checked} cases checked");
 }
 
+fn from_msg(c: &Case) -> bool {
+    c.schema_encoding != "ros2idl"
+}
+
 #[test]
 fn cdr_little_endian_values_match_rosbags() {
-    let (n, f) = check_all(|c| c.format == "cdr" && !c.big_endian, |c| Some(channel(c)));
+    let (n, f) = check_all(
+        |c| from_msg(c) && c.format == "cdr" && !c.big_endian,
+        |c| Some(channel(c)),
+    );
     assert_clean("CDR LE", n, &f, 100);
 }
 
 #[test]
 fn cdr_big_endian_values_match_rosbags() {
-    let (n, f) = check_all(|c| c.format == "cdr" && c.big_endian, |c| Some(channel(c)));
+    let (n, f) = check_all(
+        |c| from_msg(c) && c.format == "cdr" && c.big_endian,
+        |c| Some(channel(c)),
+    );
     assert_clean("CDR BE", n, &f, 100);
+}
+
+#[test]
+fn ros2idl_schemas_decode_what_rosbags_writes() {
+    let (n, f) = check_all(|c| c.schema_encoding == "ros2idl", |c| Some(channel(c)));
+    // Every standard type, little- and big-endian.
+    assert_clean("ros2idl", n, &f, 200);
+}
+
+#[test]
+fn ros2idl_constants_arrive_in_the_dictionary() {
+    let case = idl_cases()
+        .iter()
+        .find(|c| c.type_name == "sensor_msgs/msg/NavSatStatus")
+        .expect("NavSatStatus");
+    let dict = Registry::shared()
+        .expect("shipped")
+        .dictionary_for(&channel(case))
+        .expect("parses");
+    let def = dict.get("sensor_msgs/msg/NavSatStatus").expect("defined");
+    assert_eq!(def.constants.len(), 8);
+    let no_fix = def.constant("STATUS_NO_FIX").map(|c| c.value.clone());
+    assert_eq!(
+        no_fix,
+        Some(duplo_batch::ingest::decode::msgdef::Literal::Int(-1))
+    );
 }
 
 #[test]
@@ -86,7 +131,7 @@ fn ros1_values_match_rosbags() {
 fn shipped_definitions_decode_what_rosbags_writes() {
     let registry = Registry::shared().expect("shipped");
     let (n, f) = check_all(
-        |c| c.format == "cdr" && registry.shipped().get(&c.type_name).is_some(),
+        |c| from_msg(c) && c.format == "cdr" && registry.shipped().get(&c.type_name).is_some(),
         |c| {
             Some(ChannelSchema {
                 schema_encoding: "",

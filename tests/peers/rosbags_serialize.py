@@ -75,8 +75,9 @@ def scalar(rng, typ, bound):
     if typ == 'float64':
         return rng.uniform(-1e9, 1e9)
     if typ == 'string':
+        # A bound counts bytes (rmw rejects longer): bounded strings stay ASCII.
         n = rng.randint(0, bound or 9)
-        return ''.join(rng.choice('abcxyz_/ AZé') for _ in range(n))
+        return ''.join(rng.choice('abcxyz_/ AZ' if bound else 'abcxyz_/ AZé') for _ in range(n))
     raise ValueError(typ)
 
 

@@ -10,7 +10,8 @@
 //! | `wstring` | `u32` count of UTF-16 units, 2 bytes each | — |
 //! | empty struct | one dummy `uint8` (rosidl's `structure_needs_at_least_one_member`) | nothing |
 //!
-//! Every read checks the bytes left first, and a count read from the data is checked against
+//! A string bound (`string<=N`) counts bytes without the terminator, as the rmw serialisers
+//! check it; a sequence bound counts elements. Every read checks the bytes left first, and a count read from the data is checked against
 //! what the rest of the message can hold before anything is allocated for it.
 
 use super::error::{DecodeError, WireError};
