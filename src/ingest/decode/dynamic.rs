@@ -265,6 +265,29 @@ mod tests {
         ));
     }
 
+    proptest::proptest! {
+        #[test]
+        fn arbitrary_bytes_never_panic(bytes in proptest::collection::vec(proptest::num::u8::ANY, 0..256)) {
+            for (flavor, format) in [(Flavor::Ros2, WireFormat::Cdr), (Flavor::Ros1, WireFormat::Ros1)] {
+                let d = decoder(NESTED, flavor, format);
+                // An error or a value, never a panic; a value's strings came from the input.
+                if let Ok(v) = d.decode(&bytes) {
+                    proptest::prop_assert!(v.path("s").is_some());
+                }
+            }
+        }
+
+        #[test]
+        fn arbitrary_definitions_never_panic(text in "[ -~\\n\\[\\]<=#/]{0,200}") {
+            for flavor in [Flavor::Ros1, Flavor::Ros2] {
+                if let Ok(dict) = parse_msg(&text, "p/msg/T", flavor) {
+                    let _ = resolve(&dict, "p/msg/T");
+                }
+            }
+            let _ = super::super::msgdef::parse_idl(&text, "p/msg/T");
+        }
+    }
+
     #[test]
     fn empty_structs_take_one_cdr_byte_and_no_ros1_bytes() {
         let d = decoder(

@@ -1,3 +1,4 @@
+// Generated: one line per file under schemas/ros/ (a registry test checks none is missing).
 /// Every `.msg` file under `schemas/ros/`: (type name, text).
 const SHIPPED: &[(&str, &str)] = &[
     ("builtin_interfaces/msg/Duration", include_str!("../../../schemas/ros/builtin_interfaces/msg/Duration.msg")),

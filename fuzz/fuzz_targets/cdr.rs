@@ -1,0 +1,9 @@
+//! CDR decoding (dynamic, typed, pixels) of arbitrary bytes; the first byte picks the type.
+#![no_main]
+
+mod decode_common;
+
+use duplo_batch::ingest::decode::WireFormat;
+use libfuzzer_sys::fuzz_target;
+
+fuzz_target!(|data: &[u8]| decode_common::decode_all(data, WireFormat::Cdr));
