@@ -1,6 +1,6 @@
 //! The definition-driven decoder: bytes + [`StructLayout`] → [`Value`] tree.
 //!
-//! One walker serves CDR and ROS 1; [`Cursor`](super::wire::Cursor) hides the differences.
+//! One walker serves CDR and ROS 1; the `wire` module's cursor hides the differences.
 
 use std::sync::Arc;
 

@@ -31,12 +31,13 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 //!
-//! Why not `re_ros_msg` + `re_cdr` (DEPENDENCIES.md): `re_ros_msg` parses `ros2msg` text only
-//! — no `ros1msg` (`time`, `duration`, `Header`, ROS 1 string constants), no `ros2idl` — and
-//! the CDR side does not read the encapsulation header (so no big-endian messages); neither
-//! decodes ROS 1 serialization. We need all of those and one decoder that bounds every length
-//! against the bytes left and names the field and offset of a failure, so parser and
-//! decoders are written here (about the size of the missing parts alone).
+//! Why not `re_ros_msg` + `re_cdr` (DEPENDENCIES.md): `re_ros_msg` parses `ros2msg` text;
+//! `re_cdr` decodes CDR but does not strip the 4-byte encapsulation header (so the byte order
+//! it announces is not honoured for us). We need `ros1msg` (`time`, `duration`, `Header`, ROS 1
+//! string constants), `ros2idl`, ROS 1 serialization, sequence and string bounds, and one
+//! decoder that checks every length against the bytes left and names the field path and
+//! offset of a failure — so the parser and decoders are written here (not built against
+//! those crates; the comparison is from their documentation and DEPENDENCIES.md).
 
 pub mod dynamic;
 pub mod error;
