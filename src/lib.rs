@@ -16,6 +16,7 @@
 //! ```
 //!
 
+pub mod ingest;
 pub mod model;
 pub mod plan;
 
