@@ -2,11 +2,12 @@
 //!
 //! Stages (see `../shared/DESIGN.md`): [`model`] holds the domain types every stage shares;
 //! [`plan`] turns a target structure into a physically executable assembly order by
-//! Assembly-by-Disassembly.
+//! Assembly-by-Disassembly; [`robot`] holds the arms' kinematics and the grippers.
 //!
 
 pub mod model;
 pub mod plan;
+pub mod robot;
 
 /// The reference 7-brick structure (`datasets/structures/reference-7.yaml`), the embedded
 /// default of the main command.

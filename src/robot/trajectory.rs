@@ -1,0 +1,372 @@
+//! Cartesian straight-line motions: TCP poses interpolated between waypoints (position lerp,
+//! orientation slerp), timed by a speed limit, sampled at the arm's joint-state rate, and turned
+//! into joint trajectories by IK seeded from the previous sample.
+//!
+//! A motion fails cleanly — never a partial trajectory — when IK fails at a sample or a joint
+//! moves more between two samples than `max_joint_speed_radps / rate_hz` (a branch flip or a
+//! singularity crossing).
+
+use nalgebra::{Isometry3, Translation3, UnitQuaternion};
+
+use super::{Robot, RobotError, pose_distance, pose_is_finite};
+
+/// How the path parameter runs from 0 to 1 over a segment.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum TimeScaling {
+    /// Constant speed: the peak speed is the limit over the whole segment.
+    Constant,
+    /// Minimum jerk `s(τ) = 10τ³ − 15τ⁴ + 6τ⁵`: starts and stops at rest; the peak speed,
+    /// 1.875 × the mean, is the limit.
+    #[default]
+    MinimumJerk,
+}
+
+impl TimeScaling {
+    /// Path parameter at normalised time `tau` in [0, 1].
+    pub fn path_parameter(self, tau: f64) -> f64 {
+        let tau = tau.clamp(0.0, 1.0);
+        match self {
+            TimeScaling::Constant => tau,
+            TimeScaling::MinimumJerk => tau * tau * tau * (10.0 + tau * (-15.0 + 6.0 * tau)),
+        }
+    }
+
+    /// Peak of ds/dτ.
+    fn peak_rate(self) -> f64 {
+        match self {
+            TimeScaling::Constant => 1.0,
+            TimeScaling::MinimumJerk => 1.875,
+        }
+    }
+}
+
+/// Limits of a linear motion. `Default`: 0.25 m/s, 1 rad/s, π rad/s per joint, minimum jerk.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LinearMotionConfig {
+    /// Peak TCP speed (m/s).
+    pub max_speed_mps: f64,
+    /// Peak TCP angular speed (rad/s).
+    pub max_angular_speed_radps: f64,
+    /// A joint moving faster than this between two samples fails the motion (rad/s).
+    pub max_joint_speed_radps: f64,
+    pub time_scaling: TimeScaling,
+}
+
+impl Default for LinearMotionConfig {
+    fn default() -> Self {
+        LinearMotionConfig {
+            max_speed_mps: 0.25,
+            max_angular_speed_radps: 1.0,
+            max_joint_speed_radps: std::f64::consts::PI,
+            time_scaling: TimeScaling::MinimumJerk,
+        }
+    }
+}
+
+impl LinearMotionConfig {
+    fn validate(&self) -> Result<(), RobotError> {
+        for (name, value) in [
+            ("max_speed_mps", self.max_speed_mps),
+            ("max_angular_speed_radps", self.max_angular_speed_radps),
+            ("max_joint_speed_radps", self.max_joint_speed_radps),
+        ] {
+            if !value.is_finite() || value <= 0.0 {
+                return Err(RobotError::InvalidMotionParameter { name, value });
+            }
+        }
+        Ok(())
+    }
+}
+
+/// One joint-state sample.
+#[derive(Debug, Clone, PartialEq)]
+pub struct JointSample {
+    /// Time since the start of the trajectory (ns).
+    pub time_from_start_nanos: i64,
+    /// Joint values (rad), in the order of [`JointTrajectory::joint_names`].
+    pub q_rad: Vec<f64>,
+    /// The commanded TCP pose this sample reaches.
+    pub base_from_tcp: Isometry3<f64>,
+}
+
+/// Joint states at a fixed rate, first sample at time 0.
+#[derive(Debug, Clone, PartialEq)]
+pub struct JointTrajectory {
+    pub joint_names: &'static [&'static str],
+    pub rate_hz: f64,
+    pub samples: Vec<JointSample>,
+}
+
+impl JointTrajectory {
+    /// Duration from the first to the last sample (s).
+    pub fn duration_s(&self) -> f64 {
+        self.samples
+            .last()
+            .map_or(0.0, |s| s.time_from_start_nanos as f64 * 1e-9)
+    }
+
+    /// The final joint values, if any sample exists.
+    pub fn last_q_rad(&self) -> Option<&[f64]> {
+        self.samples.last().map(|s| s.q_rad.as_slice())
+    }
+}
+
+/// The pose a fraction `s` in [0, 1] of the way from `start` to `goal`: position lerp,
+/// orientation along the shortest rotation (slerp; a half turn goes about the axis of the
+/// relative rotation's vector part, so this never fails).
+pub fn interpolate_pose(start: &Isometry3<f64>, goal: &Isometry3<f64>, s: f64) -> Isometry3<f64> {
+    let s = s.clamp(0.0, 1.0);
+    let position = start.translation.vector.lerp(&goal.translation.vector, s);
+    let start_from_goal = start.rotation.inverse() * goal.rotation;
+    let rotation =
+        start.rotation * UnitQuaternion::from_scaled_axis(start_from_goal.scaled_axis() * s);
+    Isometry3::from_parts(Translation3::from(position), rotation)
+}
+
+/// Shortest duration (s) of the segment that keeps the TCP within both speed limits.
+pub fn segment_duration_s(
+    start: &Isometry3<f64>,
+    goal: &Isometry3<f64>,
+    config: &LinearMotionConfig,
+) -> f64 {
+    let (distance_m, angle_rad) = pose_distance(start, goal);
+    let peak = config.time_scaling.peak_rate();
+    (peak * distance_m / config.max_speed_mps)
+        .max(peak * angle_rad / config.max_angular_speed_radps)
+}
+
+/// Nanoseconds of sample `index` at `rate_hz`.
+fn sample_time_nanos(index: usize, rate_hz: f64) -> i64 {
+    (index as f64 * 1e9 / rate_hz).round() as i64
+}
+
+/// The poses of one segment at `rate_hz`, both ends included (only the start for a segment of
+/// zero length). The duration is rounded up to whole samples, so the limits hold.
+pub fn sample_segment_poses(
+    start: &Isometry3<f64>,
+    goal: &Isometry3<f64>,
+    config: &LinearMotionConfig,
+    rate_hz: f64,
+) -> Result<Vec<Isometry3<f64>>, RobotError> {
+    config.validate()?;
+    if !rate_hz.is_finite() || rate_hz <= 0.0 {
+        return Err(RobotError::InvalidMotionParameter {
+            name: "rate_hz",
+            value: rate_hz,
+        });
+    }
+    if !pose_is_finite(start) || !pose_is_finite(goal) {
+        return Err(RobotError::NonFinitePose);
+    }
+    let steps = (segment_duration_s(start, goal, config) * rate_hz).ceil() as usize;
+    Ok((0..=steps)
+        .map(|k| {
+            let tau = if steps == 0 {
+                0.0
+            } else {
+                k as f64 / steps as f64
+            };
+            interpolate_pose(start, goal, config.time_scaling.path_parameter(tau))
+        })
+        .collect())
+}
+
+/// The first joint whose step exceeds `max_step_rad`, with its step.
+fn largest_jump(previous: &[f64], next: &[f64], max_step_rad: f64) -> Option<(usize, f64)> {
+    previous
+        .iter()
+        .zip(next)
+        .map(|(a, b)| (b - a).abs())
+        .enumerate()
+        .find(|(_, step)| *step > max_step_rad || !step.is_finite())
+}
+
+/// A straight-line TCP path from `fk(q_start)` through each waypoint in turn, as a joint
+/// trajectory at the robot's joint-state rate. The first sample is `q_start` at time 0.
+pub fn cartesian_path(
+    robot: &dyn Robot,
+    q_start_rad: &[f64],
+    waypoints: &[Isometry3<f64>],
+    config: &LinearMotionConfig,
+) -> Result<JointTrajectory, RobotError> {
+    config.validate()?;
+    let rate_hz = robot.joint_state_rate_hz();
+    let max_step_rad = config.max_joint_speed_radps / rate_hz;
+    let mut current_pose = robot.fk(q_start_rad)?;
+    let mut samples = vec![JointSample {
+        time_from_start_nanos: 0,
+        q_rad: q_start_rad.to_vec(),
+        base_from_tcp: current_pose,
+    }];
+    for goal in waypoints {
+        let poses = sample_segment_poses(&current_pose, goal, config, rate_hz)?;
+        for pose in poses.into_iter().skip(1) {
+            let index = samples.len();
+            let time_s = index as f64 / rate_hz;
+            let previous = &samples[index - 1].q_rad;
+            let q = robot
+                .ik(&pose, previous)
+                .map_err(|source| RobotError::TrajectoryIk {
+                    sample: index,
+                    time_s,
+                    source: Box::new(source),
+                })?;
+            if let Some((joint, step_rad)) = largest_jump(previous, &q, max_step_rad) {
+                return Err(RobotError::JointJump {
+                    sample: index,
+                    time_s,
+                    joint: robot.joint_names()[joint],
+                    step_rad,
+                    max_step_rad,
+                });
+            }
+            samples.push(JointSample {
+                time_from_start_nanos: sample_time_nanos(index, rate_hz),
+                q_rad: q,
+                base_from_tcp: pose,
+            });
+        }
+        current_pose = *goal;
+    }
+    Ok(JointTrajectory {
+        joint_names: robot.joint_names(),
+        rate_hz,
+        samples,
+    })
+}
+
+/// One straight-line motion from `fk(q_start)` to `goal`. See [`cartesian_path`].
+pub fn linear_motion(
+    robot: &dyn Robot,
+    q_start_rad: &[f64],
+    goal: &Isometry3<f64>,
+    config: &LinearMotionConfig,
+) -> Result<JointTrajectory, RobotError> {
+    cartesian_path(robot, q_start_rad, std::slice::from_ref(goal), config)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::robot::Ur5;
+    use nalgebra::Vector3;
+    use std::f64::consts::PI;
+
+    fn down_at(x: f64, y: f64, z: f64) -> Isometry3<f64> {
+        Isometry3::from_parts(
+            Translation3::new(x, y, z),
+            UnitQuaternion::from_axis_angle(&Vector3::x_axis(), PI),
+        )
+    }
+
+    #[test]
+    fn interpolation_hits_ends_and_midpoint() {
+        let a = down_at(0.4, 0.0, 0.2);
+        let b = Isometry3::from_parts(
+            Translation3::new(0.4, 0.2, 0.1),
+            UnitQuaternion::from_axis_angle(&Vector3::x_axis(), PI)
+                * UnitQuaternion::from_axis_angle(&Vector3::z_axis(), 1.0),
+        );
+        let (dp, dr) = pose_distance(&interpolate_pose(&a, &b, 0.0), &a);
+        assert!(dp < 1e-15 && dr < 1e-12);
+        let (dp, dr) = pose_distance(&interpolate_pose(&a, &b, 1.0), &b);
+        assert!(dp < 1e-15 && dr < 1e-12);
+        let mid = interpolate_pose(&a, &b, 0.5);
+        assert!((mid.translation.vector - Vector3::new(0.4, 0.1, 0.15)).norm() < 1e-15);
+        assert!((mid.rotation.angle_to(&a.rotation) - 0.5).abs() < 1e-12);
+        let slerp = a.rotation.slerp(&b.rotation, 0.5);
+        assert!(mid.rotation.angle_to(&slerp) < 1e-12);
+    }
+
+    #[test]
+    fn half_turn_interpolates_without_panic() {
+        let a = Isometry3::identity();
+        let b = Isometry3::rotation(Vector3::new(0.0, 0.0, PI));
+        let mid = interpolate_pose(&a, &b, 0.5);
+        assert!((mid.rotation.angle() - PI / 2.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn minimum_jerk_starts_and_ends_at_rest() {
+        let s = TimeScaling::MinimumJerk;
+        assert_eq!(s.path_parameter(0.0), 0.0);
+        assert!((s.path_parameter(1.0) - 1.0).abs() < 1e-15);
+        assert!((s.path_parameter(0.5) - 0.5).abs() < 1e-15);
+        let h = 1e-6;
+        assert!(s.path_parameter(h) / h < 1e-9);
+        let peak = (s.path_parameter(0.5 + h) - s.path_parameter(0.5 - h)) / (2.0 * h);
+        assert!((peak - 1.875).abs() < 1e-6);
+    }
+
+    #[test]
+    fn sampled_speed_stays_within_limit() {
+        let config = LinearMotionConfig {
+            max_speed_mps: 0.05,
+            ..LinearMotionConfig::default()
+        };
+        let a = down_at(0.4, 0.0, 0.15);
+        let b = down_at(0.4, 0.0, 0.10);
+        let poses = sample_segment_poses(&a, &b, &config, 125.0).unwrap();
+        // 1.875 · 0.05 m / 0.05 m/s = 1.875 s → 235 steps.
+        assert_eq!(poses.len(), 236);
+        for pair in poses.windows(2) {
+            let (dp, _) = pose_distance(&pair[0], &pair[1]);
+            assert!(dp <= 0.05 / 125.0 + 1e-12);
+        }
+        let same = sample_segment_poses(&a, &a, &config, 125.0).unwrap();
+        assert_eq!(same.len(), 1);
+    }
+
+    #[test]
+    fn bad_parameters_are_rejected() {
+        let a = down_at(0.4, 0.0, 0.15);
+        let bad = LinearMotionConfig {
+            max_speed_mps: f64::NAN,
+            ..LinearMotionConfig::default()
+        };
+        assert!(sample_segment_poses(&a, &a, &bad, 125.0).is_err());
+        let ok = LinearMotionConfig::default();
+        assert!(sample_segment_poses(&a, &a, &ok, 0.0).is_err());
+        let nan_goal = Isometry3::translation(f64::NAN, 0.0, 0.0);
+        assert_eq!(
+            sample_segment_poses(&a, &nan_goal, &ok, 125.0),
+            Err(RobotError::NonFinitePose)
+        );
+    }
+
+    #[test]
+    fn unreachable_waypoint_fails_with_sample_index() {
+        let robot = Ur5::default();
+        let q = [0.0, -1.6, 1.6, -1.57, -1.57, 0.0];
+        let far = down_at(1.2, 0.0, 0.1);
+        // No joint-speed limit in the way: the motion runs until the arm is out of reach.
+        let config = LinearMotionConfig {
+            max_joint_speed_radps: 1e3,
+            ..LinearMotionConfig::default()
+        };
+        match linear_motion(&robot, &q, &far, &config) {
+            Err(RobotError::TrajectoryIk { sample, source, .. }) => {
+                assert!(sample > 1);
+                assert_eq!(*source, RobotError::Unreachable { robot: "ur5" });
+            }
+            other => panic!("expected TrajectoryIk, got {other:?}"),
+        }
+    }
+
+    #[test]
+    fn joint_speed_limit_is_enforced_per_sample() {
+        // A joint-speed limit far below what a 5 cm tool-z move needs: the first sample fails.
+        let robot = Ur5::default();
+        let q = [0.0, -1.6, 1.6, -1.57, -1.57, 0.0];
+        let start = crate::robot::Robot::fk(&robot, &q).unwrap();
+        let goal = start * Isometry3::translation(0.0, 0.0, 0.05);
+        let config = LinearMotionConfig {
+            max_joint_speed_radps: 1e-4,
+            ..LinearMotionConfig::default()
+        };
+        assert!(matches!(
+            linear_motion(&robot, &q, &goal, &config),
+            Err(RobotError::JointJump { sample: 1, .. })
+        ));
+    }
+}
