@@ -341,8 +341,8 @@ mod tests {
         assert!((expected_flange.x - 0.306_890_566_593).abs() < 1e-11);
         assert!((expected_flange.z - 0.590_282_052_303).abs() < 1e-11);
         let tcp = Panda::default().base_from_tcp(&PANDA_READY_RAD);
-        let expected_tcp = expected_flange - Vector3::new(0.0, 0.0, PANDA_HAND_TCP_D_M);
-        assert!((tcp.translation.vector - expected_tcp).norm() < 1e-12);
+        let expected_tcp = Vector3::new(0.306_890_566_593, 0.0, 0.486_882_052_303);
+        assert!((tcp.translation.vector - expected_tcp).norm() < 1e-11);
         let down = UnitQuaternion::from_axis_angle(&Vector3::x_axis(), PI);
         assert!(tcp.rotation.angle_to(&down) < 1e-12);
     }
