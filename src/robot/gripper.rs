@@ -12,7 +12,7 @@
 //! Closing on an object of width w stops at `w − compliance` (the pads squeeze a little;
 //! [`DEFAULT_GRASP_COMPLIANCE_M`] by default); closing on nothing closes fully (0 m).
 
-use super::RobotError;
+use super::{RobotError, joint_values_by_name};
 
 /// Robotiq 2F-85 stroke (m).
 pub const ROBOTIQ_2F85_MAX_OPENING_M: f64 = 0.085;
@@ -130,6 +130,16 @@ impl GripperModel {
         Ok(opening_m.clamp(0.0, self.max_opening_m()))
     }
 
+    /// Opening (m) from a whole `/joint_states` message, its joints picked by name.
+    pub fn opening_from_joint_state<S: AsRef<str>>(
+        self,
+        names: &[S],
+        positions: &[f64],
+    ) -> Result<f64, RobotError> {
+        let values = joint_values_by_name(self.name(), self.joint_names(), names, positions)?;
+        self.opening_from_joint_positions(&values)
+    }
+
     /// Where the fingers stop when closing: on an object of width `object_width_m`, at the
     /// width minus `compliance_m` (never below 0); on nothing (`None`), fully closed.
     /// An object wider than the stroke cannot be grasped.
@@ -208,6 +218,22 @@ mod tests {
         assert!(g.joint_positions(0.081).is_err());
         assert!(g.opening_from_joint_positions(&[0.05, 0.0]).is_err());
         assert!(g.opening_from_joint_positions(&[0.01]).is_err());
+    }
+
+    #[test]
+    fn opening_is_read_from_a_full_joint_state() {
+        let names = ["panda_joint1", "panda_finger_joint2", "panda_finger_joint1"];
+        let opening = GripperModel::PandaHand
+            .opening_from_joint_state(&names, &[0.3, 0.012, 0.01])
+            .unwrap();
+        assert!((opening - 0.022).abs() < 1e-15);
+        assert!(matches!(
+            GripperModel::Robotiq2F85.opening_from_joint_state(&names, &[0.3, 0.012, 0.01]),
+            Err(RobotError::MissingJoint {
+                joint: "finger_joint",
+                ..
+            })
+        ));
     }
 
     #[test]

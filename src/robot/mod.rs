@@ -42,7 +42,9 @@ use thiserror::Error;
 
 pub use gripper::GripperModel;
 pub use panda::{Panda, PandaIkConfig};
-pub use trajectory::{JointSample, JointTrajectory, LinearMotionConfig, TimeScaling};
+pub use trajectory::{
+    JointSample, JointTrajectory, LinearMotionConfig, TimeScaling, cartesian_path, linear_motion,
+};
 pub use ur5::Ur5;
 
 /// Errors of the robot stage.
@@ -68,6 +70,13 @@ pub enum RobotError {
         lower_rad: f64,
         upper_rad: f64,
     },
+    #[error("{robot}: joint {joint} missing from the joint state")]
+    MissingJoint {
+        robot: &'static str,
+        joint: &'static str,
+    },
+    #[error("joint state has {names} names but {positions} positions")]
+    JointStateLength { names: usize, positions: usize },
     #[error("pose is not finite")]
     NonFinitePose,
     #[error("{robot}: no inverse-kinematics solution (pose unreachable or singular)")]
@@ -209,6 +218,43 @@ impl RobotModel {
     }
 }
 
+/// Picks `joint_names` out of a `/joint_states` message by name, in the given order (ROS does
+/// not promise any order, and the message also carries the gripper's joints). `robot` names the
+/// model in errors.
+pub fn joint_values_by_name<S: AsRef<str>>(
+    robot: &'static str,
+    joint_names: &'static [&'static str],
+    names: &[S],
+    positions: &[f64],
+) -> Result<Vec<f64>, RobotError> {
+    if names.len() != positions.len() {
+        return Err(RobotError::JointStateLength {
+            names: names.len(),
+            positions: positions.len(),
+        });
+    }
+    joint_names
+        .iter()
+        .map(|&joint| {
+            names
+                .iter()
+                .position(|n| n.as_ref() == joint)
+                .map(|i| positions[i])
+                .ok_or(RobotError::MissingJoint { robot, joint })
+        })
+        .collect()
+}
+
+/// Forward kinematics from a `/joint_states` message: `base_from_tcp`.
+pub fn fk_from_joint_state<S: AsRef<str>>(
+    robot: &dyn Robot,
+    names: &[S],
+    positions: &[f64],
+) -> Result<Isometry3<f64>, RobotError> {
+    let q = joint_values_by_name(robot.name(), robot.joint_names(), names, positions)?;
+    robot.fk(&q)
+}
+
 /// Wraps an angle into `[-π, π)`.
 pub fn wrap_to_pi(angle_rad: f64) -> f64 {
     use std::f64::consts::{PI, TAU};
@@ -288,6 +334,35 @@ mod tests {
             check_joints("x", NAMES, &[0.0, f64::NAN]),
             Err(RobotError::NonFiniteJoint { joint: "b", .. })
         ));
+    }
+
+    #[test]
+    fn joint_state_is_read_by_name_in_any_order() {
+        let robot = RobotModel::Ur5.robot();
+        let q = [0.1, -1.2, 1.4, -1.7, -1.57, 0.3];
+        let mut names: Vec<&str> = robot.joint_names().to_vec();
+        let mut positions = q.to_vec();
+        names.reverse();
+        positions.reverse();
+        names.push("finger_joint");
+        positions.push(0.4);
+        let pose = fk_from_joint_state(robot.as_ref(), &names, &positions).unwrap();
+        let (dp, dr) = pose_distance(&pose, &robot.fk(&q).unwrap());
+        assert!(dp == 0.0 && dr < 1e-15);
+        assert_eq!(
+            fk_from_joint_state(robot.as_ref(), &names[1..], &positions[1..]),
+            Err(RobotError::MissingJoint {
+                robot: "ur5",
+                joint: "wrist_3_joint"
+            })
+        );
+        assert_eq!(
+            fk_from_joint_state(robot.as_ref(), &names, &positions[1..]),
+            Err(RobotError::JointStateLength {
+                names: 7,
+                positions: 6
+            })
+        );
     }
 
     #[test]
