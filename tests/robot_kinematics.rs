@@ -352,3 +352,37 @@ proptest! {
         }
     }
 }
+
+#[test]
+fn panda_ik_converges_where_the_answer_has_joints_on_their_limits() {
+    // Regression: with clamping alone, a joint pinned on its limit threw away its share of
+    // every step and the solver stalled ~1e-5 rad short (seen on a transport over the plate).
+    let robot = Panda::default();
+    let mut rng = ChaCha8Rng::seed_from_u64(0x11_4717);
+    let mut failures = Vec::new();
+    for case in 0..300 {
+        let mut q = random_panda_q(&mut rng);
+        let pinned = case % 7;
+        let limit = PANDA_JOINT_LIMITS_RAD[pinned];
+        q[pinned] = if case % 2 == 0 {
+            limit.upper
+        } else {
+            limit.lower
+        };
+        let target = robot.base_from_tcp(&q);
+        let seed: [f64; 7] = std::array::from_fn(|i| q[i] + rng.random_range(-0.1..0.1));
+        match robot.ik_from_seed(&target, &seed) {
+            Ok(solution) => {
+                let (dp, dr) = pose_distance(&robot.base_from_tcp(&solution), &target);
+                assert!(dp < PANDA_TOLERANCE && dr < PANDA_TOLERANCE);
+            }
+            Err(e) => failures.push(format!("{q:?}: {e}")),
+        }
+    }
+    assert!(
+        failures.is_empty(),
+        "{} failures: {:?}",
+        failures.len(),
+        &failures[..failures.len().min(3)]
+    );
+}

@@ -22,8 +22,10 @@
 //!
 //! The IK is Levenberg–Marquardt on the 6-D pose error (position, rotation vector) with the
 //! geometric Jacobian: `Δq = Jᵀ (J Jᵀ + λ² I)⁻¹ e`, the damping λ shrinking after a step that
-//! lowers the error and growing after one that does not, each step clamped into the joint
-//! limits, at most `max_iterations` Jacobians. From a seed near the answer (the previous sample
+//! lowers the error and growing after one that does not, joints pinned on a limit dropped from
+//! the step (their columns zeroed) and the rest clamped into the limits, at most
+//! `max_iterations` Jacobians. `Robot::fk` does not check limits (a recording may carry values a
+//! hair outside them); the IK never returns a value outside them. From a seed near the answer (the previous sample
 //! of a trajectory) it takes the minimum-norm path and so stays on the seed's branch of the
 //! redundant arm.
 
@@ -151,7 +153,7 @@ pub struct PandaIkConfig {
 impl Default for PandaIkConfig {
     fn default() -> Self {
         PandaIkConfig {
-            max_iterations: 100,
+            max_iterations: 200,
             position_tolerance_m: 1e-10,
             orientation_tolerance_rad: 1e-10,
             initial_damping: 1e-2,
@@ -162,6 +164,8 @@ impl Default for PandaIkConfig {
 
 const MIN_DAMPING: f64 = 1e-9;
 const MAX_DAMPING: f64 = 1e3;
+/// A joint this close to a limit counts as on it.
+const LIMIT_SLACK_RAD: f64 = 1e-12;
 
 /// The Panda with a TCP `flange_from_tcp` (the Franka Hand's by default) and IK options.
 #[derive(Debug, Clone, PartialEq)]
@@ -215,6 +219,39 @@ fn damped_step(
     Some(out)
 }
 
+/// True when joint `i` sits on a limit and `step` would push it further out.
+fn pushes_past_limit(q: &PandaJoints, i: usize, step: f64) -> bool {
+    let limit = &PANDA_JOINT_LIMITS_RAD[i];
+    (q[i] <= limit.lower + LIMIT_SLACK_RAD && step < 0.0)
+        || (q[i] >= limit.upper - LIMIT_SLACK_RAD && step > 0.0)
+}
+
+/// A damped step in which joints pinned on a limit take no part: their Jacobian columns are
+/// dropped and the step re-solved, so the free joints do the pinned ones' share (clamping
+/// alone would throw that share away and stall).
+fn limited_step(
+    q: &PandaJoints,
+    flange_from_tcp: &Isometry3<f64>,
+    error: &Vector6<f64>,
+    damping: f64,
+    cfg: &PandaIkConfig,
+) -> Option<PandaJoints> {
+    let mut jac = jacobian(q, flange_from_tcp);
+    for _ in 0..=7 {
+        let dq = damped_step(&jac, error, damping, cfg.max_step_rad)?;
+        let pinned: Vec<usize> = (0..7)
+            .filter(|&i| dq[i] != 0.0 && pushes_past_limit(q, i, dq[i]))
+            .collect();
+        if pinned.is_empty() {
+            return Some(dq);
+        }
+        for i in pinned {
+            jac.fixed_view_mut::<6, 1>(0, i).fill(0.0);
+        }
+    }
+    None
+}
+
 impl Panda {
     /// `base_from_tcp` at `q_rad` (no checks; see [`Robot::fk`] for the checked form).
     pub fn base_from_tcp(&self, q_rad: &PandaJoints) -> Isometry3<f64> {
@@ -254,8 +291,7 @@ impl Panda {
                 return Ok(q);
             }
             iterations += 1;
-            let jac = jacobian(&q, &self.flange_from_tcp);
-            let Some(dq) = damped_step(&jac, &error, damping, cfg.max_step_rad) else {
+            let Some(dq) = limited_step(&q, &self.flange_from_tcp, &error, damping, cfg) else {
                 break;
             };
             let mut trial = q;
