@@ -386,3 +386,55 @@ fn panda_ik_converges_where_the_answer_has_joints_on_their_limits() {
         &failures[..failures.len().min(3)]
     );
 }
+
+/// A tool-down pose over the workspace with a random yaw, as a transport waypoint.
+fn random_tool_down_pose(rng: &mut ChaCha8Rng) -> Isometry3<f64> {
+    let position = Translation3::new(
+        rng.random_range(0.3..0.6),
+        rng.random_range(-0.3..0.3),
+        rng.random_range(0.05..0.3),
+    );
+    let yaw = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), rng.random_range(-1.5..1.5));
+    Isometry3::from_parts(
+        position,
+        yaw * UnitQuaternion::from_axis_angle(&Vector3::x_axis(), PI),
+    )
+}
+
+#[test]
+fn transports_between_random_tool_down_poses_are_continuous() {
+    let robots: [(Box<dyn Robot>, Vec<f64>, f64); 2] = [
+        (
+            Box::new(Ur5::default()),
+            vec![0.0, -FRAC_PI_2, FRAC_PI_2, -FRAC_PI_2, -FRAC_PI_2, 0.0],
+            UR5_TOLERANCE,
+        ),
+        (
+            Box::new(Panda::default()),
+            PANDA_READY_RAD.to_vec(),
+            PANDA_TOLERANCE,
+        ),
+    ];
+    let config = LinearMotionConfig::default();
+    let mut rng = ChaCha8Rng::seed_from_u64(0x7a05);
+    for (robot, home, tolerance) in robots {
+        let max_step_rad = config.max_joint_speed_radps / robot.joint_state_rate_hz();
+        for _ in 0..60 {
+            let from = random_tool_down_pose(&mut rng);
+            let to = random_tool_down_pose(&mut rng);
+            let q_start = robot.ik(&from, &home).unwrap();
+            let trajectory = linear_motion(robot.as_ref(), &q_start, &to, &config)
+                .unwrap_or_else(|e| panic!("{}: {e}", robot.name()));
+            for pair in trajectory.samples.windows(2) {
+                for (a, b) in pair[0].q_rad.iter().zip(&pair[1].q_rad) {
+                    assert!((b - a).abs() <= max_step_rad);
+                }
+            }
+            for sample in &trajectory.samples {
+                let (dp, dr) =
+                    pose_distance(&robot.fk(&sample.q_rad).unwrap(), &sample.base_from_tcp);
+                assert!(dp < tolerance && dr < tolerance);
+            }
+        }
+    }
+}
