@@ -438,3 +438,45 @@ fn transports_between_random_tool_down_poses_are_continuous() {
         }
     }
 }
+
+fn motion_limit() -> impl Strategy<Value = f64> {
+    prop_oneof![
+        any::<f64>(),
+        0.05..2.0f64,
+        Just(0.0),
+        Just(f64::NAN),
+        Just(f64::INFINITY),
+        Just(1e-300),
+    ]
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(64))]
+
+    #[test]
+    fn linear_motions_never_panic(
+        speed_mps in motion_limit(),
+        angular_radps in motion_limit(),
+        joint_radps in motion_limit(),
+        goal_position in proptest::array::uniform3(-1.5..1.5f64),
+        goal_axis_angle in proptest::array::uniform3(-4.0..4.0f64),
+    ) {
+        let config = LinearMotionConfig {
+            max_speed_mps: speed_mps,
+            max_angular_speed_radps: angular_radps,
+            max_joint_speed_radps: joint_radps,
+            ..LinearMotionConfig::default()
+        };
+        let goal = Isometry3::new(Vector3::from(goal_position), Vector3::from(goal_axis_angle));
+        let ur5_home = [0.0, -FRAC_PI_2, FRAC_PI_2, -FRAC_PI_2, -FRAC_PI_2, 0.0];
+        for (robot, home) in [
+            (RobotModel::Ur5.robot(), ur5_home.to_vec()),
+            (RobotModel::Panda.robot(), PANDA_READY_RAD.to_vec()),
+        ] {
+            if let Ok(trajectory) = linear_motion(robot.as_ref(), &home, &goal, &config) {
+                let last = trajectory.last_q_rad().unwrap();
+                prop_assert!(last.iter().all(|v| v.is_finite()));
+            }
+        }
+    }
+}

@@ -12,6 +12,7 @@
 //! Closing on an object of width w stops at `w − compliance` (the pads squeeze a little;
 //! [`DEFAULT_GRASP_COMPLIANCE_M`] by default); closing on nothing closes fully (0 m).
 
+use super::trajectory::MAX_SAMPLES_PER_SEGMENT;
 use super::{RobotError, joint_values_by_name};
 
 /// Robotiq 2F-85 stroke (m).
@@ -184,7 +185,14 @@ impl GripperModel {
             }
         }
         let duration_s = (to_m - from_m).abs() / speed_mps;
-        let steps = ((duration_s * rate_hz).ceil() as usize).max(1);
+        let steps_f64 = (duration_s * rate_hz).ceil().max(1.0);
+        if steps_f64 > MAX_SAMPLES_PER_SEGMENT as f64 {
+            return Err(RobotError::TooManySamples {
+                samples: steps_f64,
+                max_samples: MAX_SAMPLES_PER_SEGMENT,
+            });
+        }
+        let steps = steps_f64 as usize;
         Ok((0..=steps)
             .map(|k| from_m + (to_m - from_m) * (k as f64 / steps as f64))
             .collect())
@@ -277,5 +285,9 @@ mod tests {
             assert!((pair[1] - pair[0]).abs() <= 0.05 / 125.0 + 1e-15);
         }
         assert!(g.opening_profile_m(0.085, 0.0, 0.0, 125.0).is_err());
+        assert!(matches!(
+            g.opening_profile_m(0.085, 0.0, 1e-300, 125.0),
+            Err(RobotError::TooManySamples { .. })
+        ));
     }
 }

@@ -111,6 +111,8 @@ pub enum RobotError {
         width_m: f64,
         max_opening_m: f64,
     },
+    #[error("motion needs {samples} samples in one segment, more than {max_samples}")]
+    TooManySamples { samples: f64, max_samples: usize },
     #[error("invalid motion parameter {name} = {value}")]
     InvalidMotionParameter { name: &'static str, value: f64 },
     #[error("trajectory sample {sample} (t = {time_s:.4} s): {source}")]

@@ -10,6 +10,10 @@ use nalgebra::{Isometry3, Translation3, UnitQuaternion};
 
 use super::{Robot, RobotError, pose_distance, pose_is_finite};
 
+/// Most samples one segment may have (over 2 h at 125 Hz): a bound on what a tiny speed limit
+/// would make this allocate.
+pub const MAX_SAMPLES_PER_SEGMENT: usize = 1_000_000;
+
 /// How the path parameter runs from 0 to 1 over a segment.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum TimeScaling {
@@ -158,7 +162,14 @@ pub fn sample_segment_poses(
     if !pose_is_finite(start) || !pose_is_finite(goal) {
         return Err(RobotError::NonFinitePose);
     }
-    let steps = (segment_duration_s(start, goal, config) * rate_hz).ceil() as usize;
+    let steps_f64 = (segment_duration_s(start, goal, config) * rate_hz).ceil();
+    if steps_f64 > MAX_SAMPLES_PER_SEGMENT as f64 {
+        return Err(RobotError::TooManySamples {
+            samples: steps_f64,
+            max_samples: MAX_SAMPLES_PER_SEGMENT,
+        });
+    }
+    let steps = steps_f64 as usize;
     Ok((0..=steps)
         .map(|k| {
             let tau = if steps == 0 {
@@ -327,6 +338,15 @@ mod tests {
         assert!(sample_segment_poses(&a, &a, &bad, 125.0).is_err());
         let ok = LinearMotionConfig::default();
         assert!(sample_segment_poses(&a, &a, &ok, 0.0).is_err());
+        let crawl = LinearMotionConfig {
+            max_speed_mps: 1e-300,
+            ..LinearMotionConfig::default()
+        };
+        let b = down_at(0.4, 0.0, 0.10);
+        assert!(matches!(
+            sample_segment_poses(&a, &b, &crawl, 125.0),
+            Err(RobotError::TooManySamples { .. })
+        ));
         let nan_goal = Isometry3::translation(f64::NAN, 0.0, 0.0);
         assert_eq!(
             sample_segment_poses(&a, &nan_goal, &ok, 125.0),
