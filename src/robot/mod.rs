@@ -164,6 +164,9 @@ pub trait Robot {
     fn joint_names(&self) -> &'static [&'static str];
     /// Joint limits in radians, one per joint.
     fn joint_limits_rad(&self) -> &'static [JointLimit];
+    /// A standard start configuration: tool pointing down in front of the base, away from
+    /// singularities and limits (UR5: [`ur5::UR5_HOME_RAD`]; Panda: "ready").
+    fn home_rad(&self) -> &'static [f64];
     /// Rate of the recorded `/joint_states` (Hz).
     fn joint_state_rate_hz(&self) -> f64;
     /// Forward kinematics: joint values → `base_from_tcp`. The TCP is `tool0` for the UR5 (unless
@@ -376,6 +379,15 @@ mod tests {
         assert_eq!(RobotModel::from_name("UR5"), Some(RobotModel::Ur5));
         assert_eq!(RobotModel::from_name("kuka"), None);
         assert_eq!(RobotModel::Ur5.robot().joint_state_rate_hz(), 125.0);
+        for model in [RobotModel::Ur5, RobotModel::Panda] {
+            let robot = model.robot();
+            let home = robot.fk(robot.home_rad()).unwrap();
+            let z_tool = home.rotation * nalgebra::Vector3::z();
+            assert!(z_tool.z < -0.99, "{}: tool not pointing down", robot.name());
+            for (v, limit) in robot.home_rad().iter().zip(robot.joint_limits_rad()) {
+                assert!(limit.contains(*v));
+            }
+        }
         assert_eq!(RobotModel::Panda.robot().joint_state_rate_hz(), 250.0);
     }
 }

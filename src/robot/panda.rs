@@ -338,6 +338,10 @@ impl Robot for Panda {
         &PANDA_JOINT_LIMITS_RAD
     }
 
+    fn home_rad(&self) -> &'static [f64] {
+        &PANDA_READY_RAD
+    }
+
     fn joint_state_rate_hz(&self) -> f64 {
         PANDA_JOINT_STATE_RATE_HZ
     }

@@ -58,6 +58,10 @@ pub const UR5_JOINT_NAMES: [&str; 6] = [
 /// ±360° on every joint (UR5 CB3 user manual, technical specifications).
 pub const UR5_JOINT_LIMITS_RAD: [JointLimit; 6] = [JointLimit::new(-TAU, TAU); 6];
 
+/// Elbow up, wrist down: tool0 at (−0.4869, −0.10915, 0.431859) m in `base`,
+/// pointing down (in `ur_description`'s `base_link`, turned by π about z, that is +x).
+pub const UR5_HOME_RAD: [f64; 6] = [0.0, -FRAC_PI_2, FRAC_PI_2, -FRAC_PI_2, -FRAC_PI_2, 0.0];
+
 const UR5_DH: [DhRow; 6] = [
     DhRow::new(0.0, UR5_D1_M, FRAC_PI_2),
     DhRow::new(UR5_A2_M, 0.0, 0.0),
@@ -305,6 +309,10 @@ impl Robot for Ur5 {
         &UR5_JOINT_LIMITS_RAD
     }
 
+    fn home_rad(&self) -> &'static [f64] {
+        &UR5_HOME_RAD
+    }
+
     fn joint_state_rate_hz(&self) -> f64 {
         UR5_JOINT_STATE_RATE_HZ
     }
@@ -373,6 +381,22 @@ mod tests {
             UR5_D1_M - UR5_A2_M - UR5_A3_M + UR5_D5_M,
         );
         assert!((p - expected).norm() < 1e-12, "{p:?}");
+    }
+
+    #[test]
+    fn home_configuration_points_down() {
+        // Upper arm straight up (a2 along +z), forearm level along −x (a3), wrist 1 turning
+        // the wrist down: tool0 at (a3 − d5, −d4, d1 − a2 − d6) = (−0.4869, −0.10915, 0.431859).
+        let pose = fk_base_from_tool0(&UR5_HOME_RAD);
+        let expected = Vector3::new(
+            UR5_A3_M - UR5_D5_M,
+            -UR5_D4_M,
+            UR5_D1_M - UR5_A2_M - UR5_D6_M,
+        );
+        assert!(
+            (pose.translation.vector - expected).norm() < 1e-12,
+            "{pose:?}"
+        );
     }
 
     #[test]
