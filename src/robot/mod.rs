@@ -113,6 +113,8 @@ pub enum RobotError {
     },
     #[error("motion needs {samples} samples in one segment, more than {max_samples}")]
     TooManySamples { samples: f64, max_samples: usize },
+    #[error("next trajectory starts {gap_rad} rad away from where this one ends")]
+    TrajectorySeam { gap_rad: f64 },
     #[error("invalid motion parameter {name} = {value}")]
     InvalidMotionParameter { name: &'static str, value: f64 },
     #[error("trajectory sample {sample} (t = {time_s:.4} s): {source}")]

@@ -113,7 +113,59 @@ impl JointTrajectory {
     pub fn last_q_rad(&self) -> Option<&[f64]> {
         self.samples.last().map(|s| s.q_rad.as_slice())
     }
+
+    /// Appends `next` (a later phase, perhaps at another speed) after the last sample: `next`
+    /// must be at the same rate and start where this one ends (its first sample is dropped).
+    pub fn extend(&mut self, next: JointTrajectory) -> Result<(), RobotError> {
+        if next.rate_hz != self.rate_hz {
+            return Err(RobotError::InvalidMotionParameter {
+                name: "rate_hz",
+                value: next.rate_hz,
+            });
+        }
+        let (Some(last), Some(first)) = (self.samples.last(), next.samples.first()) else {
+            self.samples.extend(next.samples);
+            return Ok(());
+        };
+        let gap_rad = last
+            .q_rad
+            .iter()
+            .zip(&first.q_rad)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        if last.q_rad.len() != first.q_rad.len() || gap_rad.is_nan() || gap_rad > SEAM_TOLERANCE_RAD
+        {
+            return Err(RobotError::TrajectorySeam { gap_rad });
+        }
+        let offset_index = self.samples.len() - 1;
+        for (k, mut sample) in next.samples.into_iter().enumerate().skip(1) {
+            sample.time_from_start_nanos = sample_time_nanos(offset_index + k, self.rate_hz);
+            self.samples.push(sample);
+        }
+        Ok(())
+    }
+
+    /// Joint velocities (rad/s) per sample by finite differences: central inside, one-sided
+    /// at the ends (all zero for a single sample).
+    pub fn velocities_radps(&self) -> Vec<Vec<f64>> {
+        let n = self.samples.len();
+        (0..n)
+            .map(|k| {
+                let (before, after) = (k.saturating_sub(1), (k + 1).min(n - 1));
+                let span_s = (after - before) as f64 / self.rate_hz;
+                let (a, b) = (&self.samples[before].q_rad, &self.samples[after].q_rad);
+                a.iter()
+                    .zip(b)
+                    .map(|(x, y)| if span_s > 0.0 { (y - x) / span_s } else { 0.0 })
+                    .collect()
+            })
+            .collect()
+    }
 }
+
+/// Largest joint difference between the end of one trajectory and the start of the next that
+/// [`JointTrajectory::extend`] accepts (rad).
+const SEAM_TOLERANCE_RAD: f64 = 1e-9;
 
 /// The pose a fraction `s` in [0, 1] of the way from `start` to `goal`: position lerp,
 /// orientation along the shortest rotation (slerp; a half turn goes about the axis of the
@@ -352,6 +404,54 @@ mod tests {
             sample_segment_poses(&a, &nan_goal, &ok, 125.0),
             Err(RobotError::NonFinitePose)
         );
+    }
+
+    #[test]
+    fn phases_chain_on_one_clock_with_velocities() {
+        let robot = Ur5::default();
+        let q = [0.0, -1.6, 1.6, -1.57, -1.57, 0.0];
+        let start = crate::robot::Robot::fk(&robot, &q).unwrap();
+        let down = start * Isometry3::translation(0.0, 0.0, 0.05);
+        let fast = LinearMotionConfig::default();
+        let slow = LinearMotionConfig {
+            max_speed_mps: 0.02,
+            ..LinearMotionConfig::default()
+        };
+        let mut trajectory = linear_motion(&robot, &q, &down, &fast).unwrap();
+        let first_len = trajectory.samples.len();
+        let back = linear_motion(&robot, trajectory.last_q_rad().unwrap(), &start, &slow).unwrap();
+        let back_len = back.samples.len();
+        trajectory.extend(back).unwrap();
+        assert_eq!(trajectory.samples.len(), first_len + back_len - 1);
+        for (k, sample) in trajectory.samples.iter().enumerate() {
+            assert_eq!(sample.time_from_start_nanos, k as i64 * 8_000_000);
+        }
+        let velocities = trajectory.velocities_radps();
+        assert_eq!(velocities.len(), trajectory.samples.len());
+        // Minimum jerk: at rest at both ends and at the turn-around (to the differences'
+        // resolution), moving in between.
+        let peak = velocities
+            .iter()
+            .flatten()
+            .fold(0.0f64, |m, w| m.max(w.abs()));
+        assert!(peak > 0.1, "{peak}");
+        for v in [
+            &velocities[0],
+            &velocities[first_len - 1],
+            velocities.last().unwrap(),
+        ] {
+            assert!(
+                v.iter().all(|w| w.abs() < 0.02 * peak),
+                "{v:?} against {peak}"
+            );
+        }
+        // A trajectory that does not start where this one ends is refused.
+        let elsewhere =
+            linear_motion(&robot, &[0.1, -1.6, 1.6, -1.57, -1.57, 0.0], &start, &fast).unwrap();
+        assert!(matches!(
+            trajectory.extend(elsewhere),
+            Err(RobotError::TrajectorySeam { .. })
+        ));
     }
 
     #[test]
