@@ -43,7 +43,8 @@ use thiserror::Error;
 pub use gripper::GripperModel;
 pub use panda::{Panda, PandaIkConfig};
 pub use trajectory::{
-    JointSample, JointTrajectory, LinearMotionConfig, TimeScaling, cartesian_path, linear_motion,
+    JointSample, JointTrajectory, LinearMotionConfig, TimeScaling, cartesian_path, joint_motion,
+    linear_motion,
 };
 pub use ur5::Ur5;
 

@@ -298,6 +298,75 @@ pub fn cartesian_path(
     })
 }
 
+/// A joint-space motion from `q_start_rad` to `q_goal_rad` (free-space transport): every joint
+/// interpolated with the same time scaling, timed so the fastest joint peaks at
+/// `config.max_joint_speed_radps`. Samples carry `fk` of their joint values.
+pub fn joint_motion(
+    robot: &dyn Robot,
+    q_start_rad: &[f64],
+    q_goal_rad: &[f64],
+    config: &LinearMotionConfig,
+) -> Result<JointTrajectory, RobotError> {
+    config.validate()?;
+    robot.fk(q_goal_rad)?;
+    for (&value_rad, (&joint, limit)) in q_goal_rad
+        .iter()
+        .zip(robot.joint_names().iter().zip(robot.joint_limits_rad()))
+    {
+        if !limit.contains(value_rad) {
+            return Err(RobotError::JointOutOfLimits {
+                robot: robot.name(),
+                joint,
+                value_rad,
+                lower_rad: limit.lower,
+                upper_rad: limit.upper,
+            });
+        }
+    }
+    robot.fk(q_start_rad)?;
+    let rate_hz = robot.joint_state_rate_hz();
+    let largest_rad = q_start_rad
+        .iter()
+        .zip(q_goal_rad)
+        .map(|(a, b)| (b - a).abs())
+        .fold(0.0, f64::max);
+    let duration_s = config.time_scaling.peak_rate() * largest_rad / config.max_joint_speed_radps;
+    let steps_f64 = (duration_s * rate_hz).ceil();
+    if steps_f64 > MAX_SAMPLES_PER_SEGMENT as f64 {
+        return Err(RobotError::TooManySamples {
+            samples: steps_f64,
+            max_samples: MAX_SAMPLES_PER_SEGMENT,
+        });
+    }
+    let steps = steps_f64 as usize;
+    let samples = (0..=steps)
+        .map(|k| {
+            let tau = if steps == 0 {
+                1.0
+            } else {
+                k as f64 / steps as f64
+            };
+            let s = config.time_scaling.path_parameter(tau);
+            let q: Vec<f64> = q_start_rad
+                .iter()
+                .zip(q_goal_rad)
+                .map(|(a, b)| if s >= 1.0 { *b } else { a + (b - a) * s })
+                .collect();
+            let base_from_tcp = robot.fk(&q)?;
+            Ok(JointSample {
+                time_from_start_nanos: sample_time_nanos(k, rate_hz),
+                q_rad: q,
+                base_from_tcp,
+            })
+        })
+        .collect::<Result<Vec<_>, RobotError>>()?;
+    Ok(JointTrajectory {
+        joint_names: robot.joint_names(),
+        rate_hz,
+        samples,
+    })
+}
+
 /// One straight-line motion from `fk(q_start)` to `goal`. See [`cartesian_path`].
 pub fn linear_motion(
     robot: &dyn Robot,
@@ -452,6 +521,35 @@ mod tests {
             trajectory.extend(elsewhere),
             Err(RobotError::TrajectorySeam { .. })
         ));
+    }
+
+    #[test]
+    fn joint_motion_respects_joint_speed_and_ends_on_goal() {
+        let robot = crate::robot::Panda::default();
+        let start = crate::robot::panda::PANDA_READY_RAD;
+        let goal = [0.5, -0.2, 0.1, -2.0, 0.1, 1.9, 0.3];
+        let config = LinearMotionConfig {
+            max_joint_speed_radps: 1.0,
+            ..LinearMotionConfig::default()
+        };
+        let trajectory = joint_motion(&robot, &start, &goal, &config).unwrap();
+        let rate_hz = 250.0;
+        for pair in trajectory.samples.windows(2) {
+            for (a, b) in pair[0].q_rad.iter().zip(&pair[1].q_rad) {
+                assert!((b - a).abs() <= 1.0 / rate_hz + 1e-12);
+            }
+        }
+        assert_eq!(trajectory.last_q_rad().unwrap(), goal.as_slice());
+        let mut outside = goal;
+        outside[3] = 0.0;
+        assert!(matches!(
+            joint_motion(&robot, &start, &outside, &config),
+            Err(RobotError::JointOutOfLimits {
+                joint: "panda_joint4",
+                ..
+            })
+        ));
+        assert!(joint_motion(&robot, &start, &[0.0; 3], &config).is_err());
     }
 
     #[test]
