@@ -11,7 +11,8 @@
 //! - [`gripper`]: the Robotiq 2F-85 and the Panda hand (opening ↔ ROS joint positions,
 //!   closing on an object or on nothing);
 //! - [`trajectory`]: Cartesian straight-line motions between TCP poses, sampled at the
-//!   joint-state rate and turned into joint trajectories by IK.
+//!   joint-state rate and turned into joint trajectories by IK; joint-space moves; phases
+//!   chained on one clock.
 //!
 //! Replay uses `fk` (joint states → TCP pose, gripper joint → width); synth uses `ik` and
 //! [`trajectory`]. Everything here is pure math: no I/O, no clock.

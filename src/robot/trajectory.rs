@@ -5,6 +5,9 @@
 //! A motion fails cleanly — never a partial trajectory — when IK fails at a sample or a joint
 //! moves more between two samples than `max_joint_speed_radps / rate_hz` (a branch flip or a
 //! singularity crossing).
+//!
+//! Also here: [`joint_motion`] (joint-space moves for free-space transport), and
+//! [`JointTrajectory::extend`] to chain phases with different speeds on one clock.
 
 use nalgebra::{Isometry3, Translation3, UnitQuaternion};
 
