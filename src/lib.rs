@@ -2,9 +2,10 @@
 //!
 //! Stages (see `../shared/DESIGN.md`): [`model`] holds the domain types every stage shares;
 //! [`plan`] turns a target structure into a physically executable assembly order by
-//! Assembly-by-Disassembly.
+//! Assembly-by-Disassembly; [`ingest`] reads recordings (MCAP, ROS 2 and ROS 1 bags).
 //!
 
+pub mod ingest;
 pub mod model;
 
 /// The reference 7-brick structure (`datasets/structures/reference-7.yaml`), the embedded

@@ -425,7 +425,7 @@ fn snap_orientation(block: &Block) -> Result<u32, SpecError> {
 
 /// The footprint's extent in cells along the plate's x and y for a brick at `yaw_deg`.
 pub fn footprint_size(studs: [u32; 2], yaw_deg: u32) -> [u32; 2] {
-    if (yaw_deg / 90) % 2 == 0 {
+    if (yaw_deg / 90).is_multiple_of(2) {
         studs
     } else {
         [studs[1], studs[0]]

@@ -1,0 +1,125 @@
+//! Chunk decompression shared by the MCAP and ROS 1 readers, bounded by what the data yields.
+//!
+//! The uncompressed size in a chunk header is untrusted: the output buffer grows only with
+//! bytes the decompressor really produces (at most the claimed size plus one, to detect a
+//! lie), never pre-allocated to the claimed size.
+
+use std::io::Read;
+
+/// Why a chunk could not be decompressed.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub(crate) enum DecompressError {
+    Unknown(String),
+    Failed(String),
+}
+
+/// First allocation: the claimed size, but never more than a small multiple of the input.
+fn initial_capacity(input_len: usize, claimed: u64) -> usize {
+    let bound = input_len.saturating_mul(4).max(4096);
+    usize::try_from(claimed).unwrap_or(usize::MAX).min(bound)
+}
+
+fn read_bounded(
+    mut reader: impl Read,
+    input_len: usize,
+    claimed: u64,
+) -> Result<Vec<u8>, DecompressError> {
+    let mut out = Vec::with_capacity(initial_capacity(input_len, claimed));
+    let limit = claimed.saturating_add(1);
+    (&mut reader)
+        .take(limit)
+        .read_to_end(&mut out)
+        .map_err(|e| DecompressError::Failed(e.to_string()))?;
+    if out.len() as u64 != claimed {
+        let more = if out.len() as u64 > claimed {
+            "more than"
+        } else {
+            "only"
+        };
+        return Err(DecompressError::Failed(format!(
+            "decompressed to {more} {} bytes, header claims {claimed}",
+            if out.len() as u64 > claimed {
+                claimed
+            } else {
+                out.len() as u64
+            }
+        )));
+    }
+    Ok(out)
+}
+
+/// Decompresses `data` written with `compression` (`zstd`, `lz4` frame, `bz2`) to exactly
+/// `claimed` bytes.
+pub(crate) fn decompress(
+    compression: &str,
+    data: &[u8],
+    claimed: u64,
+) -> Result<Vec<u8>, DecompressError> {
+    match compression {
+        "zstd" => {
+            let decoder = zstd::stream::read::Decoder::with_buffer(data)
+                .map_err(|e| DecompressError::Failed(e.to_string()))?;
+            read_bounded(decoder, data.len(), claimed)
+        }
+        "lz4" => read_bounded(
+            lz4_flex::frame::FrameDecoder::new(data),
+            data.len(),
+            claimed,
+        ),
+        "bz2" => read_bounded(bzip2::read::BzDecoder::new(data), data.len(), claimed),
+        other => Err(DecompressError::Unknown(other.to_string())),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::io::Write;
+
+    fn zstd_of(bytes: &[u8]) -> Vec<u8> {
+        zstd::bulk::compress(bytes, 3).unwrap()
+    }
+
+    #[test]
+    fn zstd_lz4_bz2_round_trip() {
+        let plain: Vec<u8> = (0..10_000u32).map(|i| (i % 251) as u8).collect();
+        assert_eq!(
+            decompress("zstd", &zstd_of(&plain), plain.len() as u64).unwrap(),
+            plain
+        );
+        let mut lz = lz4_flex::frame::FrameEncoder::new(Vec::new());
+        lz.write_all(&plain).unwrap();
+        let lz = lz.finish().unwrap();
+        assert_eq!(decompress("lz4", &lz, plain.len() as u64).unwrap(), plain);
+        let mut bz = bzip2::write::BzEncoder::new(Vec::new(), bzip2::Compression::fast());
+        bz.write_all(&plain).unwrap();
+        let bz = bz.finish().unwrap();
+        assert_eq!(decompress("bz2", &bz, plain.len() as u64).unwrap(), plain);
+    }
+
+    #[test]
+    fn a_lying_size_is_an_error_not_an_allocation() {
+        let plain = vec![7u8; 1000];
+        let err = decompress("zstd", &zstd_of(&plain), u64::MAX / 2).unwrap_err();
+        assert_eq!(
+            err,
+            DecompressError::Failed(format!(
+                "decompressed to only 1000 bytes, header claims {}",
+                u64::MAX / 2
+            ))
+        );
+        let err = decompress("zstd", &zstd_of(&plain), 10).unwrap_err();
+        assert_eq!(
+            err,
+            DecompressError::Failed("decompressed to more than 10 bytes, header claims 10".into())
+        );
+    }
+
+    #[test]
+    fn unknown_compression_is_named() {
+        assert_eq!(
+            decompress("brotli", b"x", 1),
+            Err(DecompressError::Unknown("brotli".into()))
+        );
+    }
+}

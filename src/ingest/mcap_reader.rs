@@ -1,0 +1,1033 @@
+//! MCAP files: a streaming record reader over a memory map, the open-time index (from the
+//! summary section when it is complete, else from one linear scan), and the chunk segments that
+//! [`super::recording::Messages`] merges into log-time order.
+//!
+//! Records are parsed with the `mcap` crate (`mcap::parse_record`, its record types, its
+//! `SummaryReader`). The outer record framing (opcode, length) and the chunk handling are done
+//! here rather than by the crate's `LinearReader`/`IndexedReader`, for three reasons: errors must
+//! name the byte offset of the record, which the sans-io reader does not expose; a chunk whose
+//! CRC does not match must be skipped *before* any of its records is handed out and the read
+//! must go on with the next chunk, while the sans-io reader reports the mismatch after the
+//! chunk's records and then repeats its error; and a file without a summary still has to be
+//! read in log-time order, which the crate's indexed reader cannot do without chunk indexes.
+//!
+//! Bounds: a record length is checked against the bytes that remain before anything is sliced
+//! or allocated (a length that lies reads as a truncation); decompression grows its buffer with
+//! the bytes actually produced (see [`super::compression`]). Memory held while reading: the
+//! chunks that overlap in time, and for an unchunked file an index of 16 bytes per message.
+
+use std::borrow::Cow;
+use std::collections::{BTreeMap, BTreeSet};
+use std::io::{Cursor, Read, Seek};
+use std::path::{Path, PathBuf};
+use std::rc::Rc;
+
+use mcap::records::{ChunkHeader, Record, op};
+use mcap::sans_io::{SummaryReadEvent, SummaryReader, SummaryReaderOptions};
+
+use super::compression::{DecompressError, decompress};
+use super::error::{IngestError, Warnings};
+use super::recording::{
+    Attachment, Channel, MetadataRecord, RawMessage, ReadFilter, Schema, Segment, SegmentIter,
+    time_ns,
+};
+
+/// The 8 bytes that open (and close) every MCAP file.
+pub const MAGIC: &[u8; 8] = b"\x89MCAP0\r\n";
+
+/// One record as the streaming reader sees it.
+#[derive(Debug)]
+pub struct StreamRecord<'r> {
+    /// Byte offset of the record: in the file, or inside the decompressed chunk.
+    pub offset: u64,
+    /// File offset of the chunk the record came from, `None` outside chunks.
+    pub chunk_offset: Option<u64>,
+    pub record: Record<'r>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum State {
+    Start,
+    Data,
+    AfterFooter,
+    Done,
+}
+
+struct OpenChunk<'a> {
+    offset: u64,
+    content: Cow<'a, [u8]>,
+    pos: usize,
+}
+
+enum Located {
+    Outer {
+        offset: u64,
+        op: u8,
+        start: usize,
+        end: usize,
+    },
+    Inner {
+        offset: u64,
+        chunk: u64,
+        op: u8,
+        start: usize,
+        end: usize,
+    },
+}
+
+/// Reads an MCAP file front to back, records of chunks in place of the chunk, as the
+/// conformance suite's streaming reader does. Damage ends the stream with a warning
+/// (truncation) or skips the chunk with a warning (CRC mismatch, unknown compression, records
+/// overrunning the chunk); with `strict`, the chunk damage is an error instead.
+pub struct RecordStream<'a> {
+    path: &'a Path,
+    buf: &'a [u8],
+    pos: usize,
+    strict: bool,
+    state: State,
+    chunk: Option<OpenChunk<'a>>,
+    warnings: Warnings,
+    compressions: BTreeSet<String>,
+}
+
+/// The range of the next record inside `content` from `pos`: `(opcode, body start, body end)`.
+fn next_range(content: &[u8], pos: usize) -> Result<Option<(u8, usize, usize)>, String> {
+    let avail = content.len().saturating_sub(pos);
+    if avail == 0 {
+        return Ok(None);
+    }
+    if avail < 9 {
+        return Err(format!("record header cut off ({avail} bytes remain)"));
+    }
+    let op = content[pos];
+    let mut len_bytes = [0u8; 8];
+    len_bytes.copy_from_slice(&content[pos + 1..pos + 9]);
+    let len = u64::from_le_bytes(len_bytes);
+    let remain = (avail - 9) as u64;
+    if len > remain {
+        return Err(format!(
+            "record (opcode {op:#04x}) claims {len} bytes, {remain} remain"
+        ));
+    }
+    let start = pos + 9;
+    Ok(Some((op, start, start + len as usize)))
+}
+
+/// Whether an attachment body is long enough for its header and CRC (the `mcap` crate slices
+/// `body.len() - 4` without checking).
+fn attachment_fits(body: &[u8]) -> bool {
+    let read_u32 = |at: usize| -> Option<usize> {
+        let b = body.get(at..at + 4)?;
+        Some(u32::from_le_bytes([b[0], b[1], b[2], b[3]]) as usize)
+    };
+    let name_at = 16;
+    let Some(name_len) = read_u32(name_at) else {
+        return false;
+    };
+    let media_at = name_at + 4 + name_len;
+    let Some(media_len) = read_u32(media_at) else {
+        return false;
+    };
+    let header_len = media_at + 4 + media_len + 8;
+    body.len() >= header_len.saturating_add(4)
+}
+
+/// `mcap::parse_record` with the crate's unchecked cases guarded; errors name the offset.
+pub(crate) fn parse_at<'r>(
+    path: &Path,
+    offset: u64,
+    op: u8,
+    body: &'r [u8],
+) -> Result<Record<'r>, IngestError> {
+    if op == op::ATTACHMENT && !attachment_fits(body) {
+        return Err(IngestError::corrupt(
+            path,
+            offset,
+            "attachment record shorter than its header",
+        ));
+    }
+    mcap::parse_record(op, body).map_err(|e| {
+        IngestError::corrupt(path, offset, format!("bad record (opcode {op:#04x}): {e}"))
+    })
+}
+
+/// The records of a chunk as bytes: decompressed and CRC-checked.
+pub(crate) fn chunk_content<'d>(
+    path: &Path,
+    offset: u64,
+    header: &ChunkHeader,
+    data: Cow<'d, [u8]>,
+) -> Result<Cow<'d, [u8]>, IngestError> {
+    let content = if header.compression.is_empty() {
+        data
+    } else {
+        match decompress(&header.compression, &data, header.uncompressed_size) {
+            Ok(v) => Cow::Owned(v),
+            Err(DecompressError::Unknown(c)) => {
+                return Err(IngestError::UnknownCompression {
+                    path: path.to_path_buf(),
+                    offset,
+                    compression: c,
+                });
+            }
+            Err(DecompressError::Failed(reason)) => {
+                return Err(IngestError::corrupt(
+                    path,
+                    offset,
+                    format!(
+                        "chunk: {} decompression failed: {reason}",
+                        header.compression
+                    ),
+                ));
+            }
+        }
+    };
+    if header.uncompressed_crc != 0 {
+        let computed = crc32fast::hash(&content);
+        if computed != header.uncompressed_crc {
+            return Err(IngestError::BadChunkCrc {
+                path: path.to_path_buf(),
+                offset,
+                saved: header.uncompressed_crc,
+                computed,
+            });
+        }
+    }
+    Ok(content)
+}
+
+impl<'a> RecordStream<'a> {
+    /// A stream over the whole file in `buf` (magic included).
+    pub fn new(path: &'a Path, buf: &'a [u8], strict: bool) -> Self {
+        RecordStream {
+            path,
+            buf,
+            pos: 0,
+            strict,
+            state: State::Start,
+            chunk: None,
+            warnings: Warnings::default(),
+            compressions: BTreeSet::new(),
+        }
+    }
+
+    /// Damage skipped so far.
+    pub fn warnings(&self) -> &Warnings {
+        &self.warnings
+    }
+
+    pub fn into_warnings(self) -> Warnings {
+        self.warnings
+    }
+
+    /// Chunk compressions met so far (`""` for uncompressed chunks).
+    pub fn compressions(&self) -> &BTreeSet<String> {
+        &self.compressions
+    }
+
+    fn stop_truncated(
+        &mut self,
+        offset: u64,
+        reason: String,
+    ) -> Result<Option<Located>, IngestError> {
+        self.state = State::Done;
+        let e = IngestError::truncated(self.path, offset, reason);
+        self.warnings.push(super::error::Warning::from_error(
+            &e,
+            "the rest of the file is not read",
+        ));
+        Ok(None)
+    }
+
+    fn outer(&mut self) -> Result<Option<Located>, IngestError> {
+        if self.pos == self.buf.len() {
+            let pos = self.pos as u64;
+            return self.stop_truncated(pos, "file ends without footer and end magic".into());
+        }
+        match next_range(self.buf, self.pos) {
+            Ok(Some((op, start, end))) => {
+                let offset = self.pos as u64;
+                self.pos = end;
+                Ok(Some(Located::Outer {
+                    offset,
+                    op,
+                    start,
+                    end,
+                }))
+            }
+            Ok(None) => Ok(None),
+            Err(reason) => {
+                let pos = self.pos as u64;
+                self.stop_truncated(pos, reason)
+            }
+        }
+    }
+
+    fn open_chunk(&mut self, offset: u64, start: usize, end: usize) -> Result<(), IngestError> {
+        let buf: &'a [u8] = self.buf;
+        let (header, data) = match parse_at(self.path, offset, op::CHUNK, &buf[start..end]) {
+            Ok(Record::Chunk { header, data }) => (header, data),
+            Ok(_) => return Ok(()),
+            Err(e) => return self.warnings.skip_or_fail(self.strict, e, "chunk skipped"),
+        };
+        self.compressions.insert(header.compression.clone());
+        match chunk_content(self.path, offset, &header, data) {
+            Ok(content) => {
+                self.chunk = Some(OpenChunk {
+                    offset,
+                    content,
+                    pos: 0,
+                });
+                Ok(())
+            }
+            Err(e) => self.warnings.skip_or_fail(self.strict, e, "chunk skipped"),
+        }
+    }
+
+    fn inner(&mut self) -> Result<Option<Located>, IngestError> {
+        let Some(chunk) = self.chunk.as_mut() else {
+            return Ok(None);
+        };
+        match next_range(&chunk.content, chunk.pos) {
+            Ok(Some((op, start, end))) => {
+                let offset = chunk.pos as u64;
+                chunk.pos = end;
+                Ok(Some(Located::Inner {
+                    offset,
+                    chunk: chunk.offset,
+                    op,
+                    start,
+                    end,
+                }))
+            }
+            Ok(None) => {
+                self.chunk = None;
+                Ok(None)
+            }
+            Err(reason) => {
+                let e = IngestError::corrupt(
+                    self.path,
+                    chunk.offset,
+                    format!("inside chunk at byte {}: {reason}", chunk.pos),
+                );
+                self.chunk = None;
+                self.warnings
+                    .skip_or_fail(self.strict, e, "rest of the chunk skipped")?;
+                Ok(None)
+            }
+        }
+    }
+
+    fn step(&mut self) -> Result<Option<Located>, IngestError> {
+        loop {
+            match self.state {
+                State::Done => return Ok(None),
+                State::Start => {
+                    if self.buf.len() < MAGIC.len() || &self.buf[..MAGIC.len()] != MAGIC {
+                        self.state = State::Done;
+                        return Err(IngestError::corrupt(
+                            self.path,
+                            0,
+                            "not an MCAP file: bad magic",
+                        ));
+                    }
+                    self.pos = MAGIC.len();
+                    self.state = State::Data;
+                }
+                State::AfterFooter => {
+                    self.state = State::Done;
+                    if &self.buf[self.pos..] != MAGIC {
+                        let pos = self.pos as u64;
+                        return self.stop_truncated(
+                            pos,
+                            "footer not followed by exactly the end magic".into(),
+                        );
+                    }
+                    return Ok(None);
+                }
+                State::Data => {
+                    if self.chunk.is_some() {
+                        if let Some(l) = self.inner()? {
+                            return Ok(Some(l));
+                        }
+                        continue;
+                    }
+                    let Some(l) = self.outer()? else {
+                        return Ok(None);
+                    };
+                    match l {
+                        Located::Outer {
+                            offset,
+                            op: op::CHUNK,
+                            start,
+                            end,
+                        } => self.open_chunk(offset, start, end)?,
+                        Located::Outer { op: op::FOOTER, .. } => {
+                            self.state = State::AfterFooter;
+                            return Ok(Some(l));
+                        }
+                        _ => return Ok(Some(l)),
+                    }
+                }
+            }
+        }
+    }
+
+    fn parse(&self, l: Located) -> Result<StreamRecord<'_>, IngestError> {
+        match l {
+            Located::Outer {
+                offset,
+                op,
+                start,
+                end,
+            } => Ok(StreamRecord {
+                offset,
+                chunk_offset: None,
+                record: parse_at(self.path, offset, op, &self.buf[start..end])?,
+            }),
+            Located::Inner {
+                offset,
+                chunk,
+                op,
+                start,
+                end,
+            } => {
+                let Some(open) = self.chunk.as_ref() else {
+                    return Err(IngestError::corrupt(self.path, chunk, "chunk vanished"));
+                };
+                let record = parse_at(self.path, chunk, op, &open.content[start..end])?;
+                Ok(StreamRecord {
+                    offset,
+                    chunk_offset: Some(chunk),
+                    record,
+                })
+            }
+        }
+    }
+
+    /// The next record, borrowing from the stream (no copy of decompressed data).
+    pub fn next_record(&mut self) -> Option<Result<StreamRecord<'_>, IngestError>> {
+        match self.step() {
+            Ok(Some(l)) => Some(self.parse(l)),
+            Ok(None) => None,
+            Err(e) => {
+                self.state = State::Done;
+                Some(Err(e))
+            }
+        }
+    }
+}
+
+impl<'a> Iterator for RecordStream<'a> {
+    type Item = Result<StreamRecord<'a>, IngestError>;
+
+    /// Like [`RecordStream::next_record`], with records from compressed chunks copied out.
+    fn next(&mut self) -> Option<Self::Item> {
+        let item = self.next_record()?;
+        Some(item.map(|r| StreamRecord {
+            offset: r.offset,
+            chunk_offset: r.chunk_offset,
+            record: r.record.into_owned(),
+        }))
+    }
+}
+
+/// A chunk to load: where it is and the log-time range of its messages.
+#[derive(Debug, Clone, Copy)]
+struct ChunkRef {
+    offset: u64,
+    start_ns: i64,
+}
+
+/// A message outside any chunk.
+#[derive(Debug, Clone, Copy)]
+struct LooseMessage {
+    log_time_ns: i64,
+    offset: u64,
+}
+
+/// What an MCAP file holds, gathered at open.
+#[derive(Debug, Default)]
+pub(crate) struct McapContents {
+    pub channels: Vec<Channel>,
+    pub attachments: Vec<Attachment>,
+    pub metadata: Vec<MetadataRecord>,
+    pub compressions: BTreeSet<String>,
+    pub chunk_count: u64,
+    pub indexed: bool,
+    pub library: String,
+    pub profile: String,
+    pub warnings: Warnings,
+}
+
+/// An open MCAP file: the map, the chunks and the channel ids.
+pub(crate) struct McapSource {
+    path: PathBuf,
+    map: memmap2::Mmap,
+    strict: bool,
+    chunks: Vec<ChunkRef>,
+    loose: Vec<LooseMessage>,
+    /// MCAP channel id → index in the recording's channel list.
+    pub channel_index: BTreeMap<u16, usize>,
+    pub summary: Option<mcap::Summary>,
+}
+
+fn channel_from(index: usize, c: &mcap::records::Channel, schema: Option<&Schema>) -> Channel {
+    Channel {
+        index,
+        source_id: u32::from(c.id),
+        topic: c.topic.clone(),
+        message_type: schema.map(|s| s.name.clone()).unwrap_or_default(),
+        message_encoding: c.message_encoding.clone(),
+        schema: schema.cloned(),
+        metadata: c.metadata.clone(),
+        message_count: 0,
+        first_log_time_ns: None,
+        last_log_time_ns: None,
+    }
+}
+
+fn schema_from(header: &mcap::records::SchemaHeader, data: &[u8]) -> Schema {
+    Schema {
+        id: header.id,
+        name: header.name.clone(),
+        encoding: header.encoding.clone(),
+        data: data.to_vec(),
+    }
+}
+
+/// Channel and schema records gathered by id, in any order, then resolved.
+#[derive(Default)]
+struct Defs {
+    schemas: BTreeMap<u16, Schema>,
+    channels: BTreeMap<u16, mcap::records::Channel>,
+    stats: BTreeMap<u16, (u64, i64, i64)>,
+}
+
+impl Defs {
+    fn count(&mut self, channel_id: u16, t: i64) {
+        let e = self.stats.entry(channel_id).or_insert((0, t, t));
+        e.0 += 1;
+        e.1 = e.1.min(t);
+        e.2 = e.2.max(t);
+    }
+
+    fn resolve(self, path: &Path, warnings: &mut Warnings) -> (Vec<Channel>, BTreeMap<u16, usize>) {
+        let mut out = Vec::new();
+        let mut index = BTreeMap::new();
+        for (id, c) in &self.channels {
+            let schema = self.schemas.get(&c.schema_id);
+            if c.schema_id != 0 && schema.is_none() {
+                warnings.push(super::error::Warning {
+                    message: format!(
+                        "{}: channel {id} ({}) names schema {} that is not in the file",
+                        path.display(),
+                        c.topic,
+                        c.schema_id
+                    ),
+                });
+            }
+            let mut ch = channel_from(out.len(), c, schema);
+            if let Some(&(n, first, last)) = self.stats.get(id) {
+                ch.message_count = n;
+                ch.first_log_time_ns = Some(first);
+                ch.last_log_time_ns = Some(last);
+            }
+            index.insert(*id, out.len());
+            out.push(ch);
+        }
+        for id in self
+            .stats
+            .keys()
+            .filter(|id| !self.channels.contains_key(id))
+        {
+            warnings.push(super::error::Warning {
+                message: format!(
+                    "{}: messages on channel {id}, which is never defined; they are skipped",
+                    path.display()
+                ),
+            });
+        }
+        (out, index)
+    }
+}
+
+fn read_summary(buf: &[u8]) -> Result<Option<mcap::Summary>, mcap::McapError> {
+    if buf.len() < 2 * MAGIC.len() || &buf[buf.len() - MAGIC.len()..] != MAGIC {
+        return Ok(None);
+    }
+    let options = SummaryReaderOptions::default()
+        .with_file_size(buf.len() as u64)
+        .with_record_length_limit(buf.len());
+    let mut reader = SummaryReader::new_with_options(options);
+    let mut cursor = Cursor::new(buf);
+    while let Some(event) = reader.next_event() {
+        match event? {
+            SummaryReadEvent::SeekRequest(pos) => {
+                let at = cursor.seek(pos)?;
+                reader.notify_seeked(at);
+            }
+            SummaryReadEvent::ReadRequest(n) => {
+                let read = cursor.read(reader.insert(n))?;
+                reader.notify_read(read);
+            }
+        }
+    }
+    Ok(reader.finish())
+}
+
+/// The record at `offset` with opcode `want`, bounds-checked.
+fn record_at<'b>(
+    path: &Path,
+    buf: &'b [u8],
+    offset: u64,
+    want: u8,
+) -> Result<Record<'b>, IngestError> {
+    let pos = usize::try_from(offset).unwrap_or(usize::MAX);
+    if pos >= buf.len() {
+        return Err(IngestError::corrupt(
+            path,
+            offset,
+            "index points past the end of the file",
+        ));
+    }
+    match next_range(buf, pos) {
+        Ok(Some((op, start, end))) if op == want => parse_at(path, offset, op, &buf[start..end]),
+        Ok(Some((op, _, _))) => Err(IngestError::corrupt(
+            path,
+            offset,
+            format!("index expects opcode {want:#04x}, found {op:#04x}"),
+        )),
+        Ok(None) => Err(IngestError::corrupt(
+            path,
+            offset,
+            "index points past the end of the file",
+        )),
+        Err(reason) => Err(IngestError::corrupt(path, offset, reason)),
+    }
+}
+
+/// Offsets of the outer records of the data section, found by jumping over record lengths
+/// (nothing is decompressed): what the summary's indexes must account for.
+#[derive(Default)]
+struct Census {
+    loose_messages: u64,
+    chunks: BTreeSet<u64>,
+    attachments: Vec<u64>,
+    metadata: Vec<u64>,
+}
+
+fn census(buf: &[u8]) -> Result<Census, String> {
+    let mut c = Census::default();
+    let mut pos = MAGIC.len();
+    while let Some((op, _, end)) = next_range(buf, pos)? {
+        match op {
+            op::MESSAGE => c.loose_messages += 1,
+            op::CHUNK => {
+                c.chunks.insert(pos as u64);
+            }
+            op::ATTACHMENT => c.attachments.push(pos as u64),
+            op::METADATA => c.metadata.push(pos as u64),
+            op::DATA_END | op::FOOTER => return Ok(c),
+            _ => {}
+        }
+        pos = end;
+    }
+    Err("data section without data end record".into())
+}
+
+/// Builds the contents from the summary when its indexes account for every message, chunk,
+/// attachment and metadata record; `Err` means "not usable, scan instead".
+fn from_summary(path: &Path, buf: &[u8], summary: &mcap::Summary) -> Result<Opened, String> {
+    let census = census(buf)?;
+    let indexed: BTreeSet<u64> = summary
+        .chunk_indexes
+        .iter()
+        .map(|ci| ci.chunk_start_offset)
+        .collect();
+    if census.loose_messages != 0 || indexed != census.chunks {
+        return Err("chunk indexes do not cover every message".into());
+    }
+    let mut defs = Defs::default();
+    for (id, s) in &summary.schemas {
+        defs.schemas.insert(
+            *id,
+            Schema {
+                id: *id,
+                name: s.name.clone(),
+                encoding: s.encoding.clone(),
+                data: s.data.to_vec(),
+            },
+        );
+    }
+    for (id, c) in &summary.channels {
+        let ch = mcap::records::Channel {
+            id: *id,
+            schema_id: c.schema.as_ref().map_or(0, |s| s.id),
+            topic: c.topic.clone(),
+            message_encoding: c.message_encoding.clone(),
+            metadata: c.metadata.clone(),
+        };
+        defs.channels.insert(*id, ch);
+    }
+    let mut total = 0u64;
+    let mut chunks = Vec::new();
+    let mut contents = McapContents::default();
+    for ci in &summary.chunk_indexes {
+        if ci.message_index_offsets.is_empty() && ci.message_index_length != 0 {
+            return Err("chunk index without message index offsets".into());
+        }
+        if ci.message_index_offsets.is_empty() && ci.uncompressed_size != 0 {
+            return Err("chunk without message indexes".into());
+        }
+        for (&channel_id, &offset) in &ci.message_index_offsets {
+            if !defs.channels.contains_key(&channel_id) {
+                return Err(format!("channel {channel_id} not in summary"));
+            }
+            let Record::MessageIndex(mi) =
+                record_at(path, buf, offset, op::MESSAGE_INDEX).map_err(|e| e.to_string())?
+            else {
+                return Err("bad message index".into());
+            };
+            for entry in &mi.records {
+                defs.count(channel_id, time_ns(entry.log_time));
+                total += 1;
+            }
+        }
+        contents.compressions.insert(ci.compression.clone());
+        chunks.push(ChunkRef {
+            offset: ci.chunk_start_offset,
+            start_ns: time_ns(ci.message_start_time),
+        });
+    }
+    if let Some(stats) = &summary.stats
+        && total != stats.message_count
+    {
+        {
+            return Err(format!(
+                "message indexes list {total} messages, statistics {}",
+                stats.message_count
+            ));
+        }
+    }
+    for &offset in &census.attachments {
+        if let Record::Attachment { header, data, .. } =
+            record_at(path, buf, offset, op::ATTACHMENT).map_err(|e| e.to_string())?
+        {
+            contents.attachments.push(attachment(&header, &data));
+        }
+    }
+    for &offset in &census.metadata {
+        if let Record::Metadata(m) =
+            record_at(path, buf, offset, op::METADATA).map_err(|e| e.to_string())?
+        {
+            contents.metadata.push(MetadataRecord {
+                name: m.name,
+                entries: m.metadata,
+            });
+        }
+    }
+    contents.chunk_count = chunks.len() as u64;
+    contents.indexed = true;
+    let (channels, channel_index) = defs.resolve(path, &mut contents.warnings);
+    contents.channels = channels;
+    Ok(Opened {
+        contents,
+        chunks,
+        loose: Vec::new(),
+        channel_index,
+    })
+}
+
+fn attachment(header: &mcap::records::AttachmentHeader, data: &[u8]) -> Attachment {
+    Attachment {
+        name: header.name.clone(),
+        media_type: header.media_type.clone(),
+        log_time_ns: time_ns(header.log_time),
+        create_time_ns: time_ns(header.create_time),
+        data: data.to_vec(),
+    }
+}
+
+/// What opening learns: the contents, the chunks to load and the channel ids.
+struct Opened {
+    contents: McapContents,
+    chunks: Vec<ChunkRef>,
+    loose: Vec<LooseMessage>,
+    channel_index: BTreeMap<u16, usize>,
+}
+
+/// The scan state: what one pass over every record learns.
+#[derive(Default)]
+struct Scan {
+    defs: Defs,
+    contents: McapContents,
+    chunks: BTreeMap<u64, i64>,
+    loose: Vec<LooseMessage>,
+}
+
+impl Scan {
+    fn take(&mut self, r: StreamRecord<'_>) {
+        match r.record {
+            Record::Header(h) => {
+                self.contents.library = h.library;
+                self.contents.profile = h.profile;
+            }
+            Record::Schema { header, data } if header.id != 0 => {
+                self.defs
+                    .schemas
+                    .entry(header.id)
+                    .or_insert_with(|| schema_from(&header, &data));
+            }
+            Record::Channel(c) => {
+                self.defs.channels.entry(c.id).or_insert(c);
+            }
+            Record::Message { header, .. } => {
+                let t = time_ns(header.log_time);
+                self.defs.count(header.channel_id, t);
+                match r.chunk_offset {
+                    Some(chunk) => {
+                        let start = self.chunks.entry(chunk).or_insert(t);
+                        *start = (*start).min(t);
+                    }
+                    None => self.loose.push(LooseMessage {
+                        log_time_ns: t,
+                        offset: r.offset,
+                    }),
+                }
+            }
+            Record::Attachment { header, data, .. } => {
+                self.contents.attachments.push(attachment(&header, &data))
+            }
+            Record::Metadata(m) => self.contents.metadata.push(MetadataRecord {
+                name: m.name,
+                entries: m.metadata,
+            }),
+            _ => {}
+        }
+    }
+}
+
+fn scan(path: &Path, buf: &[u8], strict: bool) -> Result<Opened, IngestError> {
+    let mut stream = RecordStream::new(path, buf, strict);
+    let mut scan = Scan::default();
+    let mut record_errors = Warnings::default();
+    while let Some(item) = stream.next_record() {
+        match item {
+            Ok(r) => scan.take(r),
+            Err(e) if scan_fatal(&e) => return Err(e),
+            Err(e) => record_errors.skip_or_fail(strict, e, "record skipped")?,
+        }
+    }
+    let mut contents = scan.contents;
+    contents.compressions = stream.compressions().clone();
+    contents.warnings.extend(stream.into_warnings());
+    contents.warnings.extend(record_errors);
+    let (channels, index) = scan.defs.resolve(path, &mut contents.warnings);
+    contents.channels = channels;
+    contents.chunk_count = scan.chunks.len() as u64;
+    let chunks = scan
+        .chunks
+        .into_iter()
+        .map(|(offset, start_ns)| ChunkRef { offset, start_ns })
+        .collect();
+    let mut loose = scan.loose;
+    loose.sort_by_key(|m| (m.log_time_ns, m.offset));
+    Ok(Opened {
+        contents,
+        chunks,
+        loose,
+        channel_index: index,
+    })
+}
+
+/// Only bad magic ends a scan before it started; other record errors are skipped.
+fn scan_fatal(e: &IngestError) -> bool {
+    matches!(e, IngestError::Corrupt { offset: 0, .. })
+}
+
+impl McapSource {
+    /// Maps `path` and learns its channels, from the summary when it is complete, else by one
+    /// linear scan (which also covers files without summary and truncated files).
+    pub(crate) fn open(
+        path: &Path,
+        strict: bool,
+    ) -> Result<(McapSource, McapContents), IngestError> {
+        let file = std::fs::File::open(path).map_err(|e| IngestError::io(path, e))?;
+        // SAFETY: the map is read-only; a file changed underneath while mapped shows up as
+        // damage (bounds are checked on every access), not as undefined reads past the map.
+        let map = unsafe { memmap2::Mmap::map(&file) }.map_err(|e| IngestError::io(path, e))?;
+        let buf: &[u8] = &map;
+        if buf.len() < MAGIC.len() || &buf[..MAGIC.len()] != MAGIC {
+            return Err(IngestError::corrupt(path, 0, "not an MCAP file: bad magic"));
+        }
+        let mut early = Warnings::default();
+        let summary = match read_summary(buf) {
+            Ok(s) => s,
+            // A summary with channels but not their schemas is valid MCAP the crate's summary
+            // reader refuses: the scan reads it without complaint.
+            Err(mcap::McapError::UnknownSchema(..)) => None,
+            Err(e) => {
+                early.push(super::error::Warning {
+                    message: format!(
+                        "{}: summary section unreadable ({e}); the file is read linearly",
+                        path.display()
+                    ),
+                });
+                None
+            }
+        };
+        let indexed = summary
+            .as_ref()
+            .and_then(|s| from_summary(path, buf, s).ok());
+        let Opened {
+            mut contents,
+            chunks,
+            loose,
+            channel_index,
+        } = match indexed {
+            Some(opened) => opened,
+            None => scan(path, buf, strict)?,
+        };
+        early.extend(std::mem::take(&mut contents.warnings));
+        contents.warnings = early;
+        let source = McapSource {
+            path: path.to_path_buf(),
+            map,
+            strict,
+            chunks,
+            loose,
+            channel_index,
+            summary,
+        };
+        Ok((source, contents))
+    }
+
+    /// The segments to merge for `filter`; `selected[i]` says whether channel `i` is read.
+    pub(crate) fn segments<'a>(
+        &'a self,
+        selected: &Rc<[bool]>,
+        filter: &ReadFilter,
+    ) -> Vec<Segment<'a>> {
+        let mut out: Vec<Segment<'a>> = Vec::new();
+        for chunk in &self.chunks {
+            if filter.end_ns.is_some_and(|e| chunk.start_ns >= e) {
+                continue;
+            }
+            let chunk = *chunk;
+            let filter = filter.clone();
+            let selected = Rc::clone(selected);
+            out.push(Segment {
+                start_ns: chunk.start_ns,
+                order: chunk.offset,
+                load: Box::new(move |w| self.load_chunk(chunk.offset, &selected, &filter, w)),
+            });
+        }
+        if let Some(first) = self.loose.first() {
+            let filter = filter.clone();
+            let selected = Rc::clone(selected);
+            out.push(Segment {
+                start_ns: first.log_time_ns,
+                order: first.offset,
+                load: Box::new(move |_| Ok(self.loose_iter(selected, filter))),
+            });
+        }
+        out
+    }
+
+    fn message(
+        &self,
+        header: &mcap::records::MessageHeader,
+        data: &[u8],
+        selected: &[bool],
+        filter: &ReadFilter,
+    ) -> Option<RawMessage> {
+        let channel = *self.channel_index.get(&header.channel_id)?;
+        let t = time_ns(header.log_time);
+        if !selected.get(channel).copied().unwrap_or(false) || !filter.contains_time(t) {
+            return None;
+        }
+        Some(RawMessage {
+            channel,
+            log_time_ns: t,
+            publish_time_ns: time_ns(header.publish_time),
+            sequence: header.sequence,
+            data: data.to_vec(),
+        })
+    }
+
+    fn load_chunk<'a>(
+        &'a self,
+        offset: u64,
+        selected: &[bool],
+        filter: &ReadFilter,
+        warnings: &mut Warnings,
+    ) -> Result<SegmentIter<'a>, IngestError> {
+        let path = self.path.as_path();
+        let empty = || Ok(Box::new(std::iter::empty()) as SegmentIter<'a>);
+        let (header, data) = match record_at(path, &self.map, offset, op::CHUNK) {
+            Ok(Record::Chunk { header, data }) => (header, data),
+            Ok(_) => return empty(),
+            Err(e) => {
+                warnings.skip_or_fail(self.strict, e, "chunk skipped")?;
+                return empty();
+            }
+        };
+        let content = match chunk_content(path, offset, &header, data) {
+            Ok(c) => c,
+            Err(e) => {
+                warnings.skip_or_fail(self.strict, e, "chunk skipped")?;
+                return empty();
+            }
+        };
+        let mut messages = Vec::new();
+        let mut pos = 0;
+        loop {
+            match next_range(&content, pos) {
+                Ok(Some((op, start, end))) => {
+                    pos = end;
+                    if op != op::MESSAGE {
+                        continue;
+                    }
+                    match parse_at(path, offset, op, &content[start..end]) {
+                        Ok(Record::Message { header, data }) => {
+                            messages.extend(self.message(&header, &data, selected, filter))
+                        }
+                        Ok(_) => {}
+                        Err(e) => warnings.skip_or_fail(self.strict, e, "message skipped")?,
+                    }
+                }
+                Ok(None) => break,
+                Err(reason) => {
+                    let e = IngestError::corrupt(
+                        path,
+                        offset,
+                        format!("inside chunk at byte {pos}: {reason}"),
+                    );
+                    warnings.skip_or_fail(self.strict, e, "rest of the chunk skipped")?;
+                    break;
+                }
+            }
+        }
+        messages.sort_by_key(|m| m.log_time_ns);
+        Ok(Box::new(messages.into_iter().map(Ok)))
+    }
+
+    fn loose_iter<'a>(&'a self, selected: Rc<[bool]>, filter: ReadFilter) -> SegmentIter<'a> {
+        let path = self.path.as_path();
+        Box::new(
+            self.loose
+                .iter()
+                .filter(move |m| filter.contains_time(m.log_time_ns))
+                .filter_map(
+                    move |m| match record_at(path, &self.map, m.offset, op::MESSAGE) {
+                        Ok(Record::Message { header, data }) => self
+                            .message(&header, &data, &selected, &ReadFilter::all())
+                            .map(Ok),
+                        Ok(_) => None,
+                        Err(e) => Some(Err(e)),
+                    },
+                ),
+        )
+    }
+}

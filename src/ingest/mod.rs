@@ -1,0 +1,213 @@
+//! Reading recordings: one API over MCAP files, ROS 2 bags (directories with `metadata.yaml`
+//! and `.db3` or `.mcap` files, or a single `.db3`) and ROS 1 bags (format 2.0).
+//!
+//! This module owns the *container* half of ingest: detecting the format from content
+//! ([`detect`]), listing channels with their counts, times and message definitions, reading
+//! attachments and metadata records, and iterating raw messages in log-time order over chosen
+//! topics and a time range ([`Recording::messages`]). It hands out serialized bytes plus the
+//! channel's definition text; decoding them is the job of the decoder (`ingest::decode`).
+//!
+//! Streaming: files are memory-mapped; messages are loaded one chunk (or one sqlite page) at a
+//! time and merged by [`Messages`], so memory follows the chunk size, not the recording's
+//! length. Damage is never a panic: it is an [`IngestError`] naming file and place, or a
+//! [`Warning`] when the rest could still be read (a truncated file keeps every complete message
+//! before the damage). `OpenOptions::strict` turns skipped chunks into errors.
+//!
+//! ```no_run
+//! use duplo_batch::ingest::{self, OpenOptions, ReadFilter};
+//! let rec = ingest::open("run.mcap", &OpenOptions::default())?;
+//! for ch in rec.channels() {
+//!     println!("{} {} {}", ch.topic, ch.message_type, ch.message_count);
+//! }
+//! let filter = ReadFilter { topics: vec!["/joint_states".into()], ..ReadFilter::all() };
+//! for msg in rec.messages(&filter) {
+//!     let msg = msg?;
+//!     let _schema = rec.channels()[msg.channel].schema.as_ref();
+//! }
+//! # Ok::<(), duplo_batch::ingest::IngestError>(())
+//! ```
+
+pub mod compression;
+pub mod detect;
+pub mod error;
+pub mod mcap_json;
+pub mod mcap_reader;
+pub mod recording;
+
+use std::path::{Path, PathBuf};
+use std::rc::Rc;
+
+pub use detect::{Detected, detect};
+pub use error::{IngestError, Warning, Warnings};
+pub use recording::{
+    Attachment, Channel, Format, Messages, MetadataRecord, RawMessage, ReadFilter, Schema,
+};
+
+use mcap_reader::McapSource;
+
+/// How to open a recording.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct OpenOptions {
+    /// Damaged chunks (CRC mismatch, unknown compression, records overrunning the chunk) are
+    /// errors instead of being skipped with a warning.
+    pub strict: bool,
+}
+
+/// Facts about the container, for `inspect`.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct ContainerInfo {
+    /// Bytes on disk (all files of a bag directory).
+    pub size_bytes: u64,
+    /// The files read, in order.
+    pub files: Vec<PathBuf>,
+    /// Storage: `mcap`, `sqlite3`, `rosbag1`.
+    pub storage: String,
+    /// Compressions met: chunk compressions (`""` is none) and, for ROS 2 bags, the file
+    /// compression of `metadata.yaml`.
+    pub compression: Vec<String>,
+    /// Chunks (MCAP, ROS 1); 0 where the format has none.
+    pub chunk_count: u64,
+    /// Whether channels were listed from an index (MCAP summary, ROS 1 index records) rather
+    /// than a full scan.
+    pub indexed: bool,
+    /// The writer as the file names it (MCAP header library, rosbag2 `ros_distro`), if any.
+    pub library: String,
+    /// MCAP profile (`ros2`, `ros1`), ROS 2 serialization format; else empty.
+    pub profile: String,
+}
+
+enum Source {
+    Mcap(Vec<McapSource>),
+}
+
+/// An open recording: its channels, attachments and metadata, ready to read messages.
+pub struct Recording {
+    path: PathBuf,
+    format: Format,
+    info: ContainerInfo,
+    channels: Vec<Channel>,
+    attachments: Vec<Attachment>,
+    metadata: Vec<MetadataRecord>,
+    warnings: Warnings,
+    source: Source,
+}
+
+/// Opens the recording at `path`, whatever its format (detected from content).
+pub fn open(path: impl AsRef<Path>, options: &OpenOptions) -> Result<Recording, IngestError> {
+    let path = path.as_ref();
+    match detect(path)? {
+        Detected::Mcap => open_mcap(path, options),
+        Detected::Rosbag1 | Detected::Rosbag2Dir(_) | Detected::Rosbag2Db3 => {
+            Err(IngestError::NotRecording {
+                path: path.to_path_buf(),
+                reason: "format not supported yet".into(),
+            })
+        }
+    }
+}
+
+fn open_mcap(path: &Path, options: &OpenOptions) -> Result<Recording, IngestError> {
+    let (source, contents) = McapSource::open(path, options.strict)?;
+    let size_bytes = std::fs::metadata(path)
+        .map_err(|e| IngestError::io(path, e))?
+        .len();
+    let info = ContainerInfo {
+        size_bytes,
+        files: vec![path.to_path_buf()],
+        storage: "mcap".into(),
+        compression: contents.compressions.into_iter().collect(),
+        chunk_count: contents.chunk_count,
+        indexed: contents.indexed,
+        library: contents.library,
+        profile: contents.profile,
+    };
+    Ok(Recording {
+        path: path.to_path_buf(),
+        format: Format::Mcap,
+        info,
+        channels: contents.channels,
+        attachments: contents.attachments,
+        metadata: contents.metadata,
+        warnings: contents.warnings,
+        source: Source::Mcap(vec![source]),
+    })
+}
+
+impl Recording {
+    /// The path it was opened from.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    pub fn format(&self) -> Format {
+        self.format
+    }
+
+    pub fn info(&self) -> &ContainerInfo {
+        &self.info
+    }
+
+    /// Channels in a stable order (by id in the file); `RawMessage::channel` indexes this.
+    pub fn channels(&self) -> &[Channel] {
+        &self.channels
+    }
+
+    /// The channels on `topic` (a ROS 1 bag may have several connections per topic).
+    pub fn channels_on<'a>(&'a self, topic: &'a str) -> impl Iterator<Item = &'a Channel> + 'a {
+        self.channels.iter().filter(move |c| c.topic == topic)
+    }
+
+    pub fn attachments(&self) -> &[Attachment] {
+        &self.attachments
+    }
+
+    pub fn metadata(&self) -> &[MetadataRecord] {
+        &self.metadata
+    }
+
+    /// Damage skipped while opening (reads add theirs to [`Messages::warnings`]).
+    pub fn warnings(&self) -> &Warnings {
+        &self.warnings
+    }
+
+    /// Total messages over all channels.
+    pub fn message_count(&self) -> u64 {
+        self.channels.iter().map(|c| c.message_count).sum()
+    }
+
+    /// Log time of the first message.
+    pub fn start_ns(&self) -> Option<i64> {
+        self.channels
+            .iter()
+            .filter_map(|c| c.first_log_time_ns)
+            .min()
+    }
+
+    /// Log time of the last message (inclusive).
+    pub fn end_ns(&self) -> Option<i64> {
+        self.channels
+            .iter()
+            .filter_map(|c| c.last_log_time_ns)
+            .max()
+    }
+
+    /// The messages selected by `filter`, in log-time order (ties in file order).
+    pub fn messages(&self, filter: &ReadFilter) -> Messages<'_> {
+        let selected: Rc<[bool]> = filter.selected(&self.channels).into();
+        let segments = match &self.source {
+            Source::Mcap(files) => files
+                .iter()
+                .flat_map(|f| f.segments(&selected, filter))
+                .collect(),
+        };
+        Messages::new(segments)
+    }
+
+    /// The MCAP summary section as the `mcap` crate reads it (single MCAP files only).
+    pub fn mcap_summary(&self) -> Option<&mcap::Summary> {
+        match &self.source {
+            Source::Mcap(files) if files.len() == 1 => files[0].summary.as_ref(),
+            Source::Mcap(_) => None,
+        }
+    }
+}

@@ -1,0 +1,397 @@
+//! The format-neutral vocabulary of a recording (channels, schemas, attachments, metadata, raw
+//! messages, read filters) and the log-time merge that every format's reader feeds.
+//!
+//! Each format reader cuts its recording into *segments*: runs of messages that it can load one
+//! at a time and whose messages are in log-time order once loaded (an MCAP or ROS 1 chunk,
+//! sorted; a sqlite file, queried `ORDER BY timestamp`). A segment knows a lower bound of its
+//! log times before it is loaded. [`Messages`] loads a segment only when the earliest message
+//! not yet handed out could come from it, so at any time only the segments that overlap in time
+//! are in memory: memory follows the chunk size and the overlap, not the recording's length.
+//! Ties in log time keep file order (segment order, then order inside the segment), which is
+//! the "stable sort by log time" of the MCAP indexed reader.
+
+use std::cmp::{Ordering, Reverse};
+use std::collections::{BTreeMap, BinaryHeap, VecDeque};
+
+use super::error::{IngestError, Warnings};
+
+/// The container format of a recording, detected from its content.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum Format {
+    /// An MCAP file.
+    Mcap,
+    /// A ROS 2 bag: a directory with `metadata.yaml`, or a single `.db3` sqlite file.
+    Rosbag2,
+    /// A ROS 1 bag, format 2.0.
+    Rosbag1,
+}
+
+impl Format {
+    /// The name used in `inspect --json`: `mcap`, `rosbag2`, `rosbag1`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Format::Mcap => "mcap",
+            Format::Rosbag2 => "rosbag2",
+            Format::Rosbag1 => "rosbag1",
+        }
+    }
+}
+
+/// The message definition a channel carries (MCAP schema, ROS 1 connection definition, ROS 2
+/// `message_definitions` row).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Schema {
+    /// The id in the file (MCAP schema id; 0 where the format has none).
+    pub id: u16,
+    /// The type it defines, e.g. `sensor_msgs/msg/Image`.
+    pub name: String,
+    /// `ros2msg`, `ros2idl`, `ros1msg`, or what the file says.
+    pub encoding: String,
+    /// The definition text, as stored.
+    pub data: Vec<u8>,
+}
+
+/// One stream of messages of one type: an MCAP channel, a ROS 1 connection, a ROS 2 topic.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Channel {
+    /// Index of this channel in [`crate::ingest::Recording::channels`]; [`RawMessage::channel`]
+    /// refers to it.
+    pub index: usize,
+    /// The id the file gives it (MCAP channel id, ROS 1 connection id, rosbag2 topic id).
+    pub source_id: u32,
+    pub topic: String,
+    /// The message type, e.g. `sensor_msgs/msg/Image` (ROS 1: `sensor_msgs/Image`).
+    pub message_type: String,
+    /// How messages are serialized: `cdr`, `ros1`, or what the file says.
+    pub message_encoding: String,
+    /// The definition, or `None` where the file carries none (older rosbag2 `.db3`).
+    pub schema: Option<Schema>,
+    /// Format-specific facts: MCAP channel metadata, ROS 1 `md5sum`/`callerid`/`latching`,
+    /// rosbag2 `offered_qos_profiles`.
+    pub metadata: BTreeMap<String, String>,
+    pub message_count: u64,
+    /// Log time of the first and last message, `None` without messages.
+    pub first_log_time_ns: Option<i64>,
+    pub last_log_time_ns: Option<i64>,
+}
+
+/// A file stored inside a recording (MCAP attachment).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Attachment {
+    pub name: String,
+    pub media_type: String,
+    pub log_time_ns: i64,
+    pub create_time_ns: i64,
+    pub data: Vec<u8>,
+}
+
+/// A named map of strings stored inside a recording (MCAP metadata record).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct MetadataRecord {
+    pub name: String,
+    pub entries: BTreeMap<String, String>,
+}
+
+/// One message as stored: the bytes are not decoded here.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct RawMessage {
+    /// Index into [`crate::ingest::Recording::channels`].
+    pub channel: usize,
+    /// When it was recorded, ns since the Unix epoch.
+    pub log_time_ns: i64,
+    /// When it was published (the log time where the format has no other).
+    pub publish_time_ns: i64,
+    /// MCAP sequence number (0 elsewhere).
+    pub sequence: u32,
+    /// The serialized message.
+    pub data: Vec<u8>,
+}
+
+/// Which messages to read: topics and a half-open log-time range `[start_ns, end_ns)`.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct ReadFilter {
+    /// Only these topics; empty means all.
+    pub topics: Vec<String>,
+    /// First log time included.
+    pub start_ns: Option<i64>,
+    /// First log time excluded.
+    pub end_ns: Option<i64>,
+}
+
+impl ReadFilter {
+    /// Everything.
+    pub fn all() -> Self {
+        Self::default()
+    }
+
+    /// Whether `log_time_ns` is inside the range.
+    pub fn contains_time(&self, log_time_ns: i64) -> bool {
+        self.start_ns.is_none_or(|s| log_time_ns >= s)
+            && self.end_ns.is_none_or(|e| log_time_ns < e)
+    }
+
+    /// Whether `[first_ns, last_ns]` (inclusive) can hold a message inside the range.
+    pub fn overlaps(&self, first_ns: i64, last_ns: i64) -> bool {
+        self.start_ns.is_none_or(|s| last_ns >= s) && self.end_ns.is_none_or(|e| first_ns < e)
+    }
+
+    /// The channel indexes selected among `channels` (all when no topic is named).
+    pub(crate) fn selected(&self, channels: &[Channel]) -> Vec<bool> {
+        channels
+            .iter()
+            .map(|c| self.topics.is_empty() || self.topics.contains(&c.topic))
+            .collect()
+    }
+}
+
+/// What a loaded segment yields: messages in log-time order.
+pub(crate) type SegmentIter<'a> = Box<dyn Iterator<Item = Result<RawMessage, IngestError>> + 'a>;
+
+/// Loads a segment; recoverable damage goes into the warnings, strict failures are errors.
+pub(crate) type SegmentLoader<'a> =
+    Box<dyn FnOnce(&mut Warnings) -> Result<SegmentIter<'a>, IngestError> + 'a>;
+
+/// A run of messages that can be loaded on its own.
+pub(crate) struct Segment<'a> {
+    /// No message of the segment is earlier than this.
+    pub start_ns: i64,
+    /// File order (byte offset, or file index): breaks ties in log time.
+    pub order: u64,
+    pub load: SegmentLoader<'a>,
+}
+
+struct Head {
+    log_time_ns: i64,
+    order: u64,
+    seq: u64,
+    slot: usize,
+    message: RawMessage,
+}
+
+impl Head {
+    fn key(&self) -> (i64, u64, u64) {
+        (self.log_time_ns, self.order, self.seq)
+    }
+}
+
+impl PartialEq for Head {
+    fn eq(&self, other: &Self) -> bool {
+        self.key() == other.key()
+    }
+}
+impl Eq for Head {}
+impl PartialOrd for Head {
+    fn partial_cmp(&self, other: &Self) -> Option<Ordering> {
+        Some(self.cmp(other))
+    }
+}
+impl Ord for Head {
+    fn cmp(&self, other: &Self) -> Ordering {
+        self.key().cmp(&other.key())
+    }
+}
+
+struct Active<'a> {
+    iter: SegmentIter<'a>,
+    order: u64,
+    seq: u64,
+}
+
+/// The messages of a recording in log-time order (ties in file order), as an iterator.
+///
+/// Warnings for skipped damage gather in [`Messages::warnings`]; an error ends the iteration.
+pub struct Messages<'a> {
+    pending: VecDeque<Segment<'a>>,
+    active: Vec<Option<Active<'a>>>,
+    heap: BinaryHeap<Reverse<Head>>,
+    warnings: Warnings,
+    failed: bool,
+}
+
+impl<'a> Messages<'a> {
+    pub(crate) fn new(mut segments: Vec<Segment<'a>>) -> Self {
+        segments.sort_by_key(|s| (s.start_ns, s.order));
+        Messages {
+            pending: segments.into(),
+            active: Vec::new(),
+            heap: BinaryHeap::new(),
+            warnings: Warnings::default(),
+            failed: false,
+        }
+    }
+
+    /// Damage skipped so far.
+    pub fn warnings(&self) -> &Warnings {
+        &self.warnings
+    }
+
+    /// Ends the read and hands back the warnings.
+    pub fn into_warnings(self) -> Warnings {
+        self.warnings
+    }
+
+    fn needs_next_segment(&self) -> bool {
+        match (self.pending.front(), self.heap.peek()) {
+            (None, _) => false,
+            (Some(_), None) => true,
+            (Some(seg), Some(Reverse(head))) => seg.start_ns <= head.log_time_ns,
+        }
+    }
+
+    fn load_next_segment(&mut self) -> Result<(), IngestError> {
+        let Some(segment) = self.pending.pop_front() else {
+            return Ok(());
+        };
+        let iter = (segment.load)(&mut self.warnings)?;
+        let slot = self.active.len();
+        self.active.push(Some(Active {
+            iter,
+            order: segment.order,
+            seq: 0,
+        }));
+        self.advance(slot)
+    }
+
+    /// Pulls the next message of the segment in `slot` into the heap.
+    fn advance(&mut self, slot: usize) -> Result<(), IngestError> {
+        let Some(active) = self.active[slot].as_mut() else {
+            return Ok(());
+        };
+        match active.iter.next() {
+            Some(Ok(message)) => {
+                active.seq += 1;
+                self.heap.push(Reverse(Head {
+                    log_time_ns: message.log_time_ns,
+                    order: active.order,
+                    seq: active.seq,
+                    slot,
+                    message,
+                }));
+                Ok(())
+            }
+            Some(Err(e)) => Err(e),
+            None => {
+                self.active[slot] = None;
+                Ok(())
+            }
+        }
+    }
+
+    fn next_inner(&mut self) -> Result<Option<RawMessage>, IngestError> {
+        while self.needs_next_segment() {
+            self.load_next_segment()?;
+        }
+        let Some(Reverse(head)) = self.heap.pop() else {
+            return Ok(None);
+        };
+        self.advance(head.slot)?;
+        Ok(Some(head.message))
+    }
+}
+
+impl Iterator for Messages<'_> {
+    type Item = Result<RawMessage, IngestError>;
+
+    fn next(&mut self) -> Option<Self::Item> {
+        if self.failed {
+            return None;
+        }
+        match self.next_inner() {
+            Ok(Some(m)) => Some(Ok(m)),
+            Ok(None) => None,
+            Err(e) => {
+                self.failed = true;
+                Some(Err(e))
+            }
+        }
+    }
+}
+
+/// Converts an unsigned file time to the crate's `i64` nanoseconds (saturating).
+pub(crate) fn time_ns(t: u64) -> i64 {
+    i64::try_from(t).unwrap_or(i64::MAX)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn msg(channel: usize, t: i64) -> RawMessage {
+        RawMessage {
+            channel,
+            log_time_ns: t,
+            publish_time_ns: t,
+            sequence: 0,
+            data: vec![],
+        }
+    }
+
+    fn segment(order: u64, times: Vec<i64>) -> Segment<'static> {
+        let start = times.iter().copied().min().unwrap_or(0);
+        Segment {
+            start_ns: start,
+            order,
+            load: Box::new(move |_| {
+                let v: Vec<_> = times
+                    .into_iter()
+                    .map(|t| Ok(msg(order as usize, t)))
+                    .collect();
+                Ok(Box::new(v.into_iter()) as SegmentIter<'static>)
+            }),
+        }
+    }
+
+    #[test]
+    fn overlapping_segments_merge_in_time_then_file_order() {
+        let m = Messages::new(vec![
+            segment(2, vec![1, 3, 5]),
+            segment(1, vec![1, 2, 5, 6]),
+        ]);
+        let got: Vec<(i64, usize)> = m
+            .map(|r| r.unwrap())
+            .map(|m| (m.log_time_ns, m.channel))
+            .collect();
+        assert_eq!(
+            got,
+            vec![(1, 1), (1, 2), (2, 1), (3, 2), (5, 1), (5, 2), (6, 1)]
+        );
+    }
+
+    #[test]
+    fn a_later_segment_is_loaded_only_when_needed() {
+        use std::cell::Cell;
+        use std::rc::Rc;
+        let loaded = Rc::new(Cell::new(false));
+        let flag = loaded.clone();
+        let late = Segment {
+            start_ns: 100,
+            order: 9,
+            load: Box::new(move |_| {
+                flag.set(true);
+                Ok(Box::new(std::iter::once(Ok(msg(9, 100)))) as SegmentIter<'static>)
+            }),
+        };
+        let mut m = Messages::new(vec![segment(0, vec![1, 2]), late]);
+        assert_eq!(m.next().unwrap().unwrap().log_time_ns, 1);
+        assert!(
+            !loaded.get(),
+            "segment starting at 100 loaded before it was needed"
+        );
+        assert_eq!(m.next().unwrap().unwrap().log_time_ns, 2);
+        assert_eq!(m.next().unwrap().unwrap().log_time_ns, 100);
+        assert!(loaded.get());
+        assert!(m.next().is_none());
+    }
+
+    #[test]
+    fn filter_range_is_half_open() {
+        let f = ReadFilter {
+            topics: vec![],
+            start_ns: Some(10),
+            end_ns: Some(20),
+        };
+        assert!(f.contains_time(10) && f.contains_time(19));
+        assert!(!f.contains_time(9) && !f.contains_time(20));
+        assert!(f.overlaps(0, 10) && !f.overlaps(0, 9) && !f.overlaps(20, 30));
+    }
+}
