@@ -7,6 +7,7 @@ use std::process::ExitCode;
 
 use anyhow::Context;
 use clap::{Parser, Subcommand};
+use duplo_batch::ingest::{self, IngestError, OpenOptions, report::InspectReport};
 use duplo_batch::model::{Catalog, CatalogError};
 
 #[derive(Parser)]
@@ -30,6 +31,18 @@ struct Cli {
 enum Command {
     /// List the brick types of the catalog.
     Catalog,
+    /// Show what a recording holds (MCAP, ROS 2 bag, ROS 1 bag): format, size, duration,
+    /// compression, topics with type, count and frequency, attachments, metadata.
+    Inspect {
+        /// The recording: an .mcap file, a ROS 2 bag directory or .db3 file, a ROS 1 .bag.
+        log: PathBuf,
+        /// Print the report as JSON (the contract in README.md, `## inspect`).
+        #[arg(long)]
+        json: bool,
+        /// Fail on a damaged chunk instead of skipping it with a warning.
+        #[arg(long)]
+        strict: bool,
+    },
 }
 
 /// An error already turned into its exit code.
@@ -50,9 +63,9 @@ impl<E: Into<anyhow::Error>> From<E> for Failure {
 
 /// Bad input is 2; everything unforeseen is 1.
 fn exit_code(error: &anyhow::Error) -> u8 {
-    let bad_input = error
-        .chain()
-        .any(|e| e.is::<CatalogError>() || e.is::<duplo_batch::model::SpecError>());
+    let bad_input = error.chain().any(|e| {
+        e.is::<CatalogError>() || e.is::<duplo_batch::model::SpecError>() || e.is::<IngestError>()
+    });
     if bad_input { 2 } else { 1 }
 }
 
@@ -71,6 +84,7 @@ fn run(cli: Cli) -> Result<ExitCode, Failure> {
     let catalog = load_catalog(cli.catalog.as_deref())?;
     match cli.command {
         Command::Catalog => cmd_catalog(&catalog),
+        Command::Inspect { log, json, strict } => cmd_inspect(&log, json, strict),
     }
 }
 
@@ -103,4 +117,28 @@ fn cmd_catalog(catalog: &Catalog) -> Result<ExitCode, Failure> {
         );
     }
     Ok(ExitCode::SUCCESS)
+}
+
+fn cmd_inspect(log: &std::path::Path, json: bool, strict: bool) -> Result<ExitCode, Failure> {
+    let recording = ingest::open(log, &OpenOptions { strict })?;
+    let report = InspectReport::of(&recording);
+    for warning in &report.warnings {
+        eprintln!("warning: {warning}");
+    }
+    let text = if json {
+        serde_json::to_string_pretty(&report)? + "\n"
+    } else {
+        report.to_text()
+    };
+    write_stdout(&text)?;
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Writes to stdout; a closed pipe (`| head`) ends the output quietly.
+fn write_stdout(text: &str) -> Result<(), Failure> {
+    use std::io::Write;
+    match std::io::stdout().lock().write_all(text.as_bytes()) {
+        Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => Err(e.into()),
+        _ => Ok(()),
+    }
 }

@@ -33,6 +33,7 @@ pub mod error;
 pub mod mcap_json;
 pub mod mcap_reader;
 pub mod recording;
+pub mod report;
 
 use std::path::{Path, PathBuf};
 use std::rc::Rc;
