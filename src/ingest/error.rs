@@ -69,6 +69,13 @@ pub enum IngestError {
     /// A ROS 2 bag's `metadata.yaml` (or a bag directory's layout) is not usable.
     #[error("{}: {reason}", path.display())]
     BadBag { path: PathBuf, reason: String },
+    /// A row of a ROS 2 bag's `messages` table that cannot be read.
+    #[error("{}: messages row {row}: {reason}", path.display())]
+    BadRow {
+        path: PathBuf,
+        row: i64,
+        reason: String,
+    },
     /// A message names a channel (connection, topic id) that was never defined.
     #[error("{}: at byte {offset}: message on unknown {what} {id}", path.display())]
     UnknownChannel {
@@ -91,6 +98,20 @@ impl IngestError {
         IngestError::Corrupt {
             path: path.to_path_buf(),
             offset,
+            reason: reason.into(),
+        }
+    }
+
+    pub(crate) fn sqlite(path: &Path, source: rusqlite::Error) -> Self {
+        IngestError::Sqlite {
+            path: path.to_path_buf(),
+            source,
+        }
+    }
+
+    pub(crate) fn bad_bag(path: &Path, reason: impl Into<String>) -> Self {
+        IngestError::BadBag {
+            path: path.to_path_buf(),
             reason: reason.into(),
         }
     }

@@ -34,6 +34,7 @@ pub mod mcap_json;
 pub mod mcap_reader;
 pub mod recording;
 pub mod report;
+pub mod rosbag2;
 
 use std::path::{Path, PathBuf};
 use std::rc::Rc;
@@ -45,6 +46,7 @@ pub use recording::{
 };
 
 use mcap_reader::McapSource;
+use rosbag2::{Rosbag2Contents, Rosbag2Source};
 
 /// How to open a recording.
 #[derive(Debug, Clone, Default, PartialEq, Eq)]
@@ -79,6 +81,7 @@ pub struct ContainerInfo {
 
 enum Source {
     Mcap(Vec<McapSource>),
+    Rosbag2(Rosbag2Source),
 }
 
 /// An open recording: its channels, attachments and metadata, ready to read messages.
@@ -98,12 +101,18 @@ pub fn open(path: impl AsRef<Path>, options: &OpenOptions) -> Result<Recording, 
     let path = path.as_ref();
     match detect(path)? {
         Detected::Mcap => open_mcap(path, options),
-        Detected::Rosbag1 | Detected::Rosbag2Dir(_) | Detected::Rosbag2Db3 => {
-            Err(IngestError::NotRecording {
-                path: path.to_path_buf(),
-                reason: "format not supported yet".into(),
-            })
+        Detected::Rosbag2Dir(dir) => {
+            let (source, contents) = Rosbag2Source::open_dir(&dir, options.strict)?;
+            Ok(rosbag2_recording(path, source, contents))
         }
+        Detected::Rosbag2Db3 => {
+            let (source, contents) = Rosbag2Source::open_db3_file(path)?;
+            Ok(rosbag2_recording(path, source, contents))
+        }
+        Detected::Rosbag1 => Err(IngestError::NotRecording {
+            path: path.to_path_buf(),
+            reason: "format not supported yet".into(),
+        }),
     }
 }
 
@@ -132,6 +141,37 @@ fn open_mcap(path: &Path, options: &OpenOptions) -> Result<Recording, IngestErro
         warnings: contents.warnings,
         source: Source::Mcap(vec![source]),
     })
+}
+
+fn size_of(files: &[PathBuf]) -> u64 {
+    files
+        .iter()
+        .filter_map(|f| std::fs::metadata(f).ok())
+        .map(|m| m.len())
+        .sum()
+}
+
+fn rosbag2_recording(path: &Path, source: Rosbag2Source, contents: Rosbag2Contents) -> Recording {
+    let info = ContainerInfo {
+        size_bytes: size_of(&contents.files),
+        files: contents.files,
+        storage: contents.storage,
+        compression: contents.compression,
+        chunk_count: contents.chunk_count,
+        indexed: false,
+        library: contents.distro,
+        profile: contents.serialization,
+    };
+    Recording {
+        path: path.to_path_buf(),
+        format: Format::Rosbag2,
+        info,
+        channels: contents.channels,
+        attachments: contents.mcap_attachments,
+        metadata: contents.mcap_metadata,
+        warnings: contents.warnings,
+        source: Source::Rosbag2(source),
+    }
 }
 
 impl Recording {
@@ -200,6 +240,7 @@ impl Recording {
                 .iter()
                 .flat_map(|f| f.segments(&selected, filter))
                 .collect(),
+            Source::Rosbag2(bag) => bag.segments(&selected, filter),
         };
         Messages::new(segments)
     }
@@ -208,7 +249,7 @@ impl Recording {
     pub fn mcap_summary(&self) -> Option<&mcap::Summary> {
         match &self.source {
             Source::Mcap(files) if files.len() == 1 => files[0].summary.as_ref(),
-            Source::Mcap(_) => None,
+            _ => None,
         }
     }
 }
