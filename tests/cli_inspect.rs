@@ -130,3 +130,35 @@ fn an_empty_file_and_a_missing_file_exit_2() {
     let out = inspect(&[], Path::new("/nonexistent/run.mcap"));
     assert_eq!(out.status.code(), Some(2));
 }
+
+#[test]
+fn json_of_a_ros2_db3_bag_directory() {
+    let r = inspect_json(&external(
+        "rosbag2-test-bags/rosbag2_py/test/resources/sqlite3/talker",
+    ));
+    assert_eq!(r["format"], "rosbag2");
+    assert_eq!(r["storage"], "sqlite3");
+    assert_eq!(r["messages"], 20);
+    assert_eq!(topic(&r, "/topic")["type"], "std_msgs/msg/String");
+    assert_eq!(topic(&r, "/topic")["count"], 10);
+    assert_eq!(topic(&r, "/parameter_events")["count"], 0);
+}
+
+#[test]
+fn json_of_a_ros1_bag_with_lz4_chunks() {
+    let r = inspect_json(&external("rosbagjs-fixtures/fixtures/example-lz4.bag"));
+    assert_eq!(r["format"], "rosbag1");
+    assert_eq!(r["messages"], 8647);
+    assert_eq!(r["start_ns"], 1_396_293_887_844_783_943i64);
+    assert_eq!(r["end_ns"], 1_396_293_909_544_870_199i64);
+    assert_eq!(r["compression"], serde_json::json!(["lz4"]));
+    let tf = topic(&r, "/tf");
+    assert_eq!(
+        (
+            tf["type"].as_str(),
+            tf["encoding"].as_str(),
+            tf["count"].as_u64()
+        ),
+        (Some("tf/tfMessage"), Some("ros1"), Some(2688))
+    );
+}

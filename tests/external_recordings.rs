@@ -218,6 +218,37 @@ fn rosbags_rs_all_types_agree_with_rosbags() {
     assert_eq!(f.get("rosbag2"), Some(&2));
 }
 
+#[test]
+fn evo_tf_bags_agree_with_rosbags() {
+    check_set("evo-tf-bags");
+}
+
+#[test]
+fn rosbagjs_fixtures_agree_with_rosbags() {
+    let f = check_set("rosbagjs-fixtures");
+    assert_eq!(f.get("rosbag1"), Some(&5));
+}
+
+#[test]
+fn rosbag2_bag_v2_ros1_bags_agree_with_rosbags() {
+    check_set("rosbag2-bag-v2-ros1-bags");
+}
+
+#[test]
+fn webviz_fixtures_agree_with_rosbags() {
+    check_set("webviz-fixtures");
+}
+
+#[test]
+fn fiducials_camera_bags_agree_with_rosbags() {
+    check_set("fiducials-camera-bags");
+}
+
+#[test]
+fn robot_calibration_bags_agree_with_rosbags() {
+    check_set("robot-calibration-bags");
+}
+
 /// SOURCE.md facts: cdr_test in both storages, 7 messages with upstream's start and duration;
 /// the older db3 layout carries no definitions, the new one and MCAP do.
 #[test]
@@ -320,4 +351,110 @@ fn the_undersized_image_is_handed_out_as_stored() {
         "{:?}",
         msgs.iter().map(|m| m.data.len()).collect::<Vec<_>>()
     );
+}
+
+type Fingerprint = Vec<(i64, String, String)>;
+
+/// Every message as (log time, topic, sha256 of the raw bytes), sorted.
+fn fingerprint(rec: &Recording) -> Fingerprint {
+    let mut v: Fingerprint = rec
+        .messages(&ReadFilter::all())
+        .map(|m| m.unwrap())
+        .map(|m| {
+            (
+                m.log_time_ns,
+                rec.channels()[m.channel].topic.clone(),
+                hex(&Sha256::digest(&m.data)),
+            )
+        })
+        .collect();
+    v.sort();
+    v
+}
+
+/// SOURCE.md facts of rosbag.js: the same 8647 messages uncompressed, bz2 and lz4, with 12 and
+/// 9 connections; the unsorted-chunk bag comes out in time order; no-messages has none.
+#[test]
+fn rosbagjs_source_facts_hold() {
+    let open = |name: &str| {
+        ingest::open(
+            external(&format!("rosbagjs-fixtures/fixtures/{name}")),
+            &OpenOptions::default(),
+        )
+        .unwrap()
+    };
+    let plain = open("example.bag");
+    assert_eq!(
+        (
+            plain.format(),
+            plain.channels().len(),
+            plain.message_count()
+        ),
+        (Format::Rosbag1, 12, 8647)
+    );
+    assert_eq!(plain.start_ns(), Some(1_396_293_887_844_783_943));
+    assert_eq!(plain.end_ns(), Some(1_396_293_909_544_870_199));
+    let reference = fingerprint(&plain);
+    for (name, compression) in [("example-bz2.bag", "bz2"), ("example-lz4.bag", "lz4")] {
+        let rec = open(name);
+        assert_eq!(rec.channels().len(), 9, "{name}");
+        assert_eq!(rec.info().compression, vec![compression.to_string()]);
+        assert_eq!(
+            fingerprint(&rec),
+            reference,
+            "{name}: same messages, same bytes"
+        );
+    }
+    let tf = plain.channels_on("/tf").next().unwrap();
+    assert_eq!(
+        (tf.message_type.as_str(), tf.message_encoding.as_str()),
+        ("tf/tfMessage", "ros1")
+    );
+    let schema = tf.schema.as_ref().unwrap();
+    assert_eq!(schema.encoding, "ros1msg");
+    assert!(
+        String::from_utf8_lossy(&schema.data)
+            .contains("geometry_msgs/TransformStamped[] transforms")
+    );
+    assert_eq!(
+        tf.metadata.get("md5sum").map(String::as_str),
+        Some("94810edda583a504dfda3829e70d7eec")
+    );
+
+    let unsorted = open("example-unsorted-chunks.bag");
+    let times: Vec<i64> = unsorted
+        .messages(&ReadFilter::all())
+        .map(|m| m.unwrap().log_time_ns)
+        .collect();
+    assert_eq!(times.len(), 3);
+    assert!(times.windows(2).all(|w| w[0] <= w[1]), "{times:?}");
+    assert_eq!((times[0], times[2]), (1_000_000_000, 3_000_000_000));
+    assert_eq!(open("no-messages.bag").message_count(), 0);
+}
+
+/// The same TF recording in ROS 1 and ROS 2 (evo): 518 messages on /tf and /tf_static.
+#[test]
+fn evo_tf_is_the_same_in_ros1_and_ros2() {
+    let ros1 = ingest::open(
+        external("evo-tf-bags/test/data/tf_example.bag"),
+        &OpenOptions::default(),
+    )
+    .unwrap();
+    let ros2 = ingest::open(
+        external("evo-tf-bags/test/data/tf_example"),
+        &OpenOptions::default(),
+    )
+    .unwrap();
+    let counts = |r: &Recording| -> BTreeMap<String, u64> {
+        r.channels()
+            .iter()
+            .map(|c| (c.topic.clone(), c.message_count))
+            .collect()
+    };
+    assert_eq!(counts(&ros1), counts(&ros2));
+    assert_eq!(
+        (ros1.start_ns(), ros1.end_ns()),
+        (ros2.start_ns(), ros2.end_ns())
+    );
+    assert_eq!(ros1.message_count(), 518);
 }

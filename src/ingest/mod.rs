@@ -34,6 +34,7 @@ pub mod mcap_json;
 pub mod mcap_reader;
 pub mod recording;
 pub mod report;
+pub mod rosbag1;
 pub mod rosbag2;
 
 use std::path::{Path, PathBuf};
@@ -46,6 +47,7 @@ pub use recording::{
 };
 
 use mcap_reader::McapSource;
+use rosbag1::Rosbag1Source;
 use rosbag2::{Rosbag2Contents, Rosbag2Source};
 
 /// How to open a recording.
@@ -82,6 +84,7 @@ pub struct ContainerInfo {
 enum Source {
     Mcap(Vec<McapSource>),
     Rosbag2(Rosbag2Source),
+    Rosbag1(Rosbag1Source),
 }
 
 /// An open recording: its channels, attachments and metadata, ready to read messages.
@@ -109,10 +112,7 @@ pub fn open(path: impl AsRef<Path>, options: &OpenOptions) -> Result<Recording, 
             let (source, contents) = Rosbag2Source::open_db3_file(path)?;
             Ok(rosbag2_recording(path, source, contents))
         }
-        Detected::Rosbag1 => Err(IngestError::NotRecording {
-            path: path.to_path_buf(),
-            reason: "format not supported yet".into(),
-        }),
+        Detected::Rosbag1 => open_rosbag1(path, options),
     }
 }
 
@@ -140,6 +140,34 @@ fn open_mcap(path: &Path, options: &OpenOptions) -> Result<Recording, IngestErro
         metadata: contents.metadata,
         warnings: contents.warnings,
         source: Source::Mcap(vec![source]),
+    })
+}
+
+fn open_rosbag1(path: &Path, options: &OpenOptions) -> Result<Recording, IngestError> {
+    let (source, contents) = Rosbag1Source::open(path, options.strict)?;
+    let info = ContainerInfo {
+        size_bytes: size_of(&[path.to_path_buf()]),
+        files: vec![path.to_path_buf()],
+        storage: "rosbag1".into(),
+        compression: contents
+            .compressions
+            .into_iter()
+            .map(|c| if c == "none" { String::new() } else { c })
+            .collect(),
+        chunk_count: contents.chunk_count,
+        indexed: contents.indexed,
+        library: String::new(),
+        profile: String::new(),
+    };
+    Ok(Recording {
+        path: path.to_path_buf(),
+        format: Format::Rosbag1,
+        info,
+        channels: contents.channels,
+        attachments: Vec::new(),
+        metadata: Vec::new(),
+        warnings: contents.warnings,
+        source: Source::Rosbag1(source),
     })
 }
 
@@ -241,6 +269,7 @@ impl Recording {
                 .flat_map(|f| f.segments(&selected, filter))
                 .collect(),
             Source::Rosbag2(bag) => bag.segments(&selected, filter),
+            Source::Rosbag1(bag) => bag.segments(&selected, filter),
         };
         Messages::new(segments)
     }
