@@ -28,19 +28,20 @@ pub const PAGE: usize = 512;
 
 #[derive(Debug, Deserialize, Default)]
 struct MetadataFile {
-    rosbag2_bagfile_information: BagInfo,
+    rosbag2_bagfile_information: RawBagInfo,
 }
 
+/// `metadata.yaml` as written: any field may be missing or `~`.
 #[derive(Debug, Deserialize, Default)]
 #[serde(default)]
-struct BagInfo {
-    version: u32,
-    storage_identifier: String,
-    relative_file_paths: Vec<String>,
-    compression_format: String,
-    compression_mode: String,
-    ros_distro: String,
-    topics_with_message_count: Vec<TopicWithCount>,
+struct RawBagInfo {
+    version: Option<u32>,
+    storage_identifier: Option<String>,
+    relative_file_paths: Option<Vec<String>>,
+    compression_format: Option<String>,
+    compression_mode: Option<String>,
+    ros_distro: Option<String>,
+    topics_with_message_count: Option<Vec<TopicWithCount>>,
 }
 
 #[derive(Debug, Deserialize, Default)]
@@ -52,8 +53,44 @@ struct TopicWithCount {
 #[derive(Debug, Deserialize, Default)]
 #[serde(default)]
 struct TopicMetadata {
-    name: String,
-    serialization_format: String,
+    name: Option<String>,
+    serialization_format: Option<String>,
+}
+
+/// The facts of `metadata.yaml` this reader uses, absent ones empty.
+#[derive(Debug, Default)]
+struct BagInfo {
+    storage_identifier: String,
+    relative_file_paths: Vec<String>,
+    compression_format: String,
+    compression_mode: String,
+    ros_distro: String,
+    /// Per topic name, its serialization format.
+    serialization: Vec<(String, String)>,
+}
+
+impl From<RawBagInfo> for BagInfo {
+    fn from(r: RawBagInfo) -> Self {
+        let serialization = r
+            .topics_with_message_count
+            .unwrap_or_default()
+            .into_iter()
+            .filter_map(|t| {
+                Some((
+                    t.topic_metadata.name?,
+                    t.topic_metadata.serialization_format?,
+                ))
+            })
+            .collect();
+        BagInfo {
+            storage_identifier: r.storage_identifier.unwrap_or_default(),
+            relative_file_paths: r.relative_file_paths.unwrap_or_default(),
+            compression_format: r.compression_format.unwrap_or_default(),
+            compression_mode: r.compression_mode.unwrap_or_default(),
+            ros_distro: r.ros_distro.unwrap_or_default(),
+            serialization,
+        }
+    }
 }
 
 /// A decompressed copy of a `.zstd` storage file, removed when dropped.
@@ -305,7 +342,11 @@ fn open_db3(path: &Path) -> Result<OpenedDb3, IngestError> {
     Ok((conn, channels, index, distro))
 }
 
-fn decompress_file(path: &Path, n: usize) -> Result<TempCopy, IngestError> {
+/// Numbers the temporary copies of this process.
+static TEMP_COUNTER: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+
+fn decompress_file(path: &Path) -> Result<TempCopy, IngestError> {
+    let n = TEMP_COUNTER.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
     let name = path
         .file_stem()
         .map(|s| s.to_string_lossy().into_owned())
@@ -341,6 +382,7 @@ impl Rosbag2Source {
         let info = parse_yaml::<MetadataFile>(&text)
             .map_err(|e| IngestError::bad_bag(&meta_path, format!("bad metadata.yaml: {e}")))?
             .rosbag2_bagfile_information;
+        let info = BagInfo::from(info);
         let files = bag_files(dir, &meta_path, &info)?;
         let file_zstd = !info.compression_format.is_empty()
             && info.compression_mode.eq_ignore_ascii_case("file");
@@ -356,10 +398,10 @@ impl Rosbag2Source {
             distro: info.ros_distro.clone(),
             ..Builder::default()
         };
-        for (n, file) in files.iter().enumerate() {
+        for file in &files {
             let shown = file.clone();
             let real = if file_zstd {
-                let copy = decompress_file(file, n)?;
+                let copy = decompress_file(file)?;
                 let p = copy.0.clone();
                 bag.temps.push(copy);
                 p
@@ -382,7 +424,6 @@ impl Rosbag2Source {
         } else {
             info.storage_identifier.clone()
         };
-        let _ = info.version;
         Ok(bag.finish(storage, compression, message_zstd))
     }
 
@@ -514,18 +555,12 @@ impl Builder {
     /// `metadata.yaml` describes the bag: its serialization format per topic wins over the
     /// storage file's, as when `ros2 bag play` opens the directory.
     fn apply_serialization(&mut self, info: &BagInfo) {
-        for t in &info.topics_with_message_count {
-            let m = &t.topic_metadata;
-            if m.serialization_format.is_empty() {
+        for (name, format) in &info.serialization {
+            if format.is_empty() {
                 continue;
             }
-            for c in self
-                .merger
-                .channels
-                .iter_mut()
-                .filter(|c| c.topic == m.name)
-            {
-                c.message_encoding = m.serialization_format.clone();
+            for c in self.merger.channels.iter_mut().filter(|c| c.topic == *name) {
+                c.message_encoding = format.clone();
             }
         }
     }
