@@ -11,11 +11,10 @@ use std::path::{Path, PathBuf};
 #[derive(Debug, thiserror::Error)]
 pub enum IngestError {
     /// The file system refused (missing file, permissions, ...).
-    #[error("{}: cannot read: {source}", path.display())]
+    #[error("{}: cannot read: {error}", path.display())]
     Io {
         path: PathBuf,
-        #[source]
-        source: std::io::Error,
+        error: std::io::Error,
     },
     /// A 0-byte file.
     #[error("{}: empty file, not a recording", path.display())]
@@ -60,11 +59,10 @@ pub enum IngestError {
         reason: String,
     },
     /// A ROS 2 bag's sqlite database could not be queried.
-    #[error("{}: sqlite: {source}", path.display())]
+    #[error("{}: sqlite: {error}", path.display())]
     Sqlite {
         path: PathBuf,
-        #[source]
-        source: rusqlite::Error,
+        error: rusqlite::Error,
     },
     /// A ROS 2 bag's `metadata.yaml` (or a bag directory's layout) is not usable.
     #[error("{}: {reason}", path.display())]
@@ -87,10 +85,10 @@ pub enum IngestError {
 }
 
 impl IngestError {
-    pub(crate) fn io(path: &Path, source: std::io::Error) -> Self {
+    pub(crate) fn io(path: &Path, error: std::io::Error) -> Self {
         IngestError::Io {
             path: path.to_path_buf(),
-            source,
+            error,
         }
     }
 
@@ -102,10 +100,10 @@ impl IngestError {
         }
     }
 
-    pub(crate) fn sqlite(path: &Path, source: rusqlite::Error) -> Self {
+    pub(crate) fn sqlite(path: &Path, error: rusqlite::Error) -> Self {
         IngestError::Sqlite {
             path: path.to_path_buf(),
-            source,
+            error,
         }
     }
 

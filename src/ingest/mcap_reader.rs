@@ -727,6 +727,10 @@ fn from_summary(path: &Path, buf: &[u8], summary: &mcap::Summary) -> Result<Open
             });
         }
     }
+    if let Ok(Record::Header(h)) = record_at(path, buf, MAGIC.len() as u64, op::HEADER) {
+        contents.library = h.library;
+        contents.profile = h.profile;
+    }
     contents.chunk_count = chunks.len() as u64;
     contents.indexed = true;
     let (channels, channel_index) = defs.resolve(path, &mut contents.warnings);

@@ -612,7 +612,7 @@ fn rename(e: IngestError, real: &Path, shown: &Path) -> IngestError {
         return e;
     }
     match e {
-        IngestError::Sqlite { source, .. } => IngestError::sqlite(shown, source),
+        IngestError::Sqlite { error, .. } => IngestError::sqlite(shown, error),
         other => other,
     }
 }
