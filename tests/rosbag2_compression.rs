@@ -147,3 +147,41 @@ fn a_bag_directory_listing_a_missing_file_is_one_line() {
         )
     );
 }
+
+/// Rows bigger than a page's byte budget are read one page after the other, none lost or
+/// repeated, in (timestamp, id) order — ties in timestamp included.
+#[test]
+fn big_rows_are_paged_by_bytes() {
+    let dir = tempfile::tempdir().unwrap();
+    let db3 = dir.path().join("big.db3");
+    std::fs::copy(cdr_test().join("cdr_test_0.db3"), &db3).unwrap();
+    let conn = rusqlite::Connection::open(&db3).unwrap();
+    let row = |i: u8| vec![i; 3 << 20];
+    for i in 0..7u8 {
+        let t = 1_586_406_457_000_000_000i64 + i64::from(i / 2);
+        conn.execute(
+            "INSERT INTO messages (topic_id, timestamp, data) VALUES (1, ?1, ?2)",
+            rusqlite::params![t, row(i)],
+        )
+        .unwrap();
+    }
+    drop(conn);
+    let rec = ingest::open(&db3, &OpenOptions::default()).unwrap();
+    let topic = rec
+        .channels()
+        .iter()
+        .find(|c| c.source_id == 1)
+        .unwrap()
+        .topic
+        .clone();
+    let filter = ReadFilter {
+        topics: vec![topic],
+        start_ns: Some(1_586_406_457_000_000_000),
+        end_ns: None,
+    };
+    let got: Vec<RawMessage> = rec.messages(&filter).map(|m| m.unwrap()).collect();
+    assert_eq!(got.len(), 7);
+    for (i, m) in got.iter().enumerate() {
+        assert_eq!(m.data, row(i as u8), "row {i}");
+    }
+}

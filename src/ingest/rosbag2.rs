@@ -8,7 +8,7 @@
 //! (every old bag) has no schema, and the decoder falls back to the shipped `.msg` files.
 //! Channels, counts and times come from the storage files themselves (`metadata.yaml` counts are
 //! not trusted: upstream test bags carry stale ones); `metadata.yaml` gives the file list, the
-//! compression and the distro. Messages are read in pages of [`PAGE`] rows ordered by
+//! compression and the distro. Messages are read in pages of [`PAGE`] rows (or [`PAGE_BYTES`]) ordered by
 //! `(timestamp, id)`, so memory does not grow with the bag; files are merged in log-time order.
 
 use std::collections::{BTreeMap, HashMap, VecDeque};
@@ -25,6 +25,9 @@ use crate::model::yaml::parse_yaml;
 
 /// Rows fetched per query while reading messages.
 pub const PAGE: usize = 512;
+
+/// A page also ends once its messages hold this many bytes (big images).
+pub const PAGE_BYTES: usize = 8 << 20;
 
 #[derive(Debug, Deserialize, Default)]
 struct MetadataFile {
@@ -689,7 +692,7 @@ impl Pages<'_> {
         let mut rows = stmt
             .query(rusqlite::params![self.after.0, self.after.1])
             .map_err(sql)?;
-        let mut n = 0;
+        let (mut n, mut bytes) = (0, 0);
         while let Some(row) = rows.next().map_err(sql)? {
             n += 1;
             let (id, topic_id, t): (i64, i64, i64) = (
@@ -714,6 +717,7 @@ impl Pages<'_> {
                         reason: format!("zstd decompression failed: {e}"),
                     })?;
             }
+            bytes += data.len();
             self.page.push_back(RawMessage {
                 channel,
                 log_time_ns: t,
@@ -721,6 +725,10 @@ impl Pages<'_> {
                 sequence: 0,
                 data,
             });
+            if bytes >= PAGE_BYTES {
+                // The next page resumes after (t, id); the rest of this one is not fetched.
+                return Ok(());
+            }
         }
         self.done = n < PAGE;
         Ok(())
