@@ -498,3 +498,58 @@ fn ros1_records(b: &[u8], op: u8) -> Vec<usize> {
     }
     out
 }
+
+/// Chunks a filter cannot select (other topics, other times) are not even loaded: a CRC
+/// mismatch in one of them goes unseen by such a read.
+#[test]
+fn a_filter_does_not_load_chunks_it_cannot_select() {
+    let mut w = WriteOptions::new()
+        .compression(None)
+        .chunk_size(Some(1024))
+        .create(Cursor::new(Vec::new()))
+        .unwrap();
+    let schema = w
+        .add_schema("std_msgs/msg/String", "ros2msg", b"string data")
+        .unwrap();
+    let a = w
+        .add_channel(schema, "/a", "cdr", &BTreeMap::new())
+        .unwrap();
+    let b = w
+        .add_channel(schema, "/b", "cdr", &BTreeMap::new())
+        .unwrap();
+    for i in 0..N {
+        let channel_id = if i < N / 2 { a } else { b };
+        w.write_to_known_channel(
+            &MessageHeader {
+                channel_id,
+                sequence: 0,
+                log_time: 1_000 + i * 10,
+                publish_time: 0,
+            },
+            &payload(i),
+        )
+        .unwrap();
+    }
+    let chunks = w.finish().unwrap().chunk_indexes.clone();
+    let mut bytes = w.into_inner().into_inner();
+    let last = chunks.last().unwrap().clone();
+    flip_in_chunk(&mut bytes, &last);
+    let dir = tempfile::tempdir().unwrap();
+    let path = write_temp(&dir, "filter.mcap", &bytes);
+    let rec = ingest::open(&path, &OpenOptions { strict: true }).unwrap();
+    let only_a = ReadFilter {
+        topics: vec!["/a".into()],
+        ..ReadFilter::all()
+    };
+    let got: Vec<_> = rec.messages(&only_a).collect::<Result<_, _>>().unwrap();
+    assert_eq!(got.len() as u64, N / 2);
+    let early = ReadFilter {
+        end_ns: Some(last.message_start_time as i64),
+        ..ReadFilter::all()
+    };
+    assert!(rec.messages(&early).all(|m| m.is_ok()));
+    assert!(
+        rec.messages(&ReadFilter::all()).any(|m| m.is_err()),
+        "the damaged chunk is read when selected"
+    );
+}

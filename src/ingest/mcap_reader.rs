@@ -28,8 +28,8 @@ use mcap::sans_io::{SummaryReadEvent, SummaryReader, SummaryReaderOptions};
 use super::compression::{DecompressError, decompress};
 use super::error::{IngestError, Warnings};
 use super::recording::{
-    Attachment, Channel, MetadataRecord, RawMessage, ReadFilter, Schema, Segment, SegmentIter,
-    time_ns,
+    Attachment, Channel, ChunkSpan, MetadataRecord, RawMessage, ReadFilter, Schema, Segment,
+    SegmentIter, time_ns,
 };
 
 /// The 8 bytes that open (and close) every MCAP file.
@@ -432,13 +432,6 @@ impl<'a> Iterator for RecordStream<'a> {
     }
 }
 
-/// A chunk to load: where it is and the log-time range of its messages.
-#[derive(Debug, Clone, Copy)]
-struct ChunkRef {
-    offset: u64,
-    start_ns: i64,
-}
-
 /// A message outside any chunk.
 #[derive(Debug, Clone, Copy)]
 struct LooseMessage {
@@ -465,7 +458,7 @@ pub(crate) struct McapSource {
     path: PathBuf,
     map: memmap2::Mmap,
     strict: bool,
-    chunks: Vec<ChunkRef>,
+    chunks: Vec<ChunkSpan>,
     loose: Vec<LooseMessage>,
     /// MCAP channel id → index in the recording's channel list.
     pub channel_index: BTreeMap<u16, usize>,
@@ -695,9 +688,15 @@ fn from_summary(path: &Path, buf: &[u8], summary: &mcap::Summary) -> Result<Open
             }
         }
         contents.compressions.insert(ci.compression.clone());
-        chunks.push(ChunkRef {
+        chunks.push(ChunkSpan {
             offset: ci.chunk_start_offset,
             start_ns: time_ns(ci.message_start_time),
+            end_ns: time_ns(ci.message_end_time),
+            channels: ci
+                .message_index_offsets
+                .keys()
+                .map(|&id| u32::from(id))
+                .collect(),
         });
     }
     if let Some(stats) = &summary.stats
@@ -756,7 +755,7 @@ fn attachment(header: &mcap::records::AttachmentHeader, data: &[u8]) -> Attachme
 /// What opening learns: the contents, the chunks to load and the channel ids.
 struct Opened {
     contents: McapContents,
-    chunks: Vec<ChunkRef>,
+    chunks: Vec<ChunkSpan>,
     loose: Vec<LooseMessage>,
     channel_index: BTreeMap<u16, usize>,
 }
@@ -766,7 +765,7 @@ struct Opened {
 struct Scan {
     defs: Defs,
     contents: McapContents,
-    chunks: BTreeMap<u64, i64>,
+    chunks: BTreeMap<u64, ChunkSpan>,
     loose: Vec<LooseMessage>,
 }
 
@@ -790,10 +789,11 @@ impl Scan {
                 let t = time_ns(header.log_time);
                 self.defs.count(header.channel_id, t);
                 match r.chunk_offset {
-                    Some(chunk) => {
-                        let start = self.chunks.entry(chunk).or_insert(t);
-                        *start = (*start).min(t);
-                    }
+                    Some(chunk) => self
+                        .chunks
+                        .entry(chunk)
+                        .or_insert_with(|| ChunkSpan::new(chunk, t))
+                        .add(u32::from(header.channel_id), t),
                     None => self.loose.push(LooseMessage {
                         log_time_ns: t,
                         offset: r.offset,
@@ -830,11 +830,7 @@ fn scan(path: &Path, buf: &[u8], strict: bool) -> Result<Opened, IngestError> {
     let (channels, index) = scan.defs.resolve(path, &mut contents.warnings);
     contents.channels = channels;
     contents.chunk_count = scan.chunks.len() as u64;
-    let chunks = scan
-        .chunks
-        .into_iter()
-        .map(|(offset, start_ns)| ChunkRef { offset, start_ns })
-        .collect();
+    let chunks = scan.chunks.into_values().collect();
     let mut loose = scan.loose;
     loose.sort_by_key(|m| (m.log_time_ns, m.offset));
     Ok(Opened {
@@ -914,17 +910,20 @@ impl McapSource {
         filter: &ReadFilter,
     ) -> Vec<Segment<'a>> {
         let mut out: Vec<Segment<'a>> = Vec::new();
-        for chunk in &self.chunks {
-            if filter.end_ns.is_some_and(|e| chunk.start_ns >= e) {
-                continue;
-            }
-            let chunk = *chunk;
+        let is_selected = |id: u32| {
+            u16::try_from(id)
+                .ok()
+                .and_then(|id| self.channel_index.get(&id))
+                .is_some_and(|&i| selected.get(i).copied().unwrap_or(false))
+        };
+        for chunk in self.chunks.iter().filter(|c| c.wanted(filter, is_selected)) {
+            let offset = chunk.offset;
             let filter = filter.clone();
             let selected = Rc::clone(selected);
             out.push(Segment {
                 start_ns: chunk.start_ns,
-                order: chunk.offset,
-                load: Box::new(move |w| self.load_chunk(chunk.offset, &selected, &filter, w)),
+                order: offset,
+                load: Box::new(move |w| self.load_chunk(offset, &selected, &filter, w)),
             });
         }
         if let Some(first) = self.loose.first() {

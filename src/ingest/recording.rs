@@ -144,6 +144,40 @@ impl ReadFilter {
     }
 }
 
+/// Where a chunk is, the log-time range of its messages and the channels (file ids) it holds:
+/// enough to skip chunks that a filter cannot select, without reading them.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub(crate) struct ChunkSpan {
+    pub offset: u64,
+    pub start_ns: i64,
+    pub end_ns: i64,
+    pub channels: std::collections::BTreeSet<u32>,
+}
+
+impl ChunkSpan {
+    pub(crate) fn new(offset: u64, t: i64) -> Self {
+        ChunkSpan {
+            offset,
+            start_ns: t,
+            end_ns: t,
+            channels: Default::default(),
+        }
+    }
+
+    /// Notes a message of channel `id` at `t`.
+    pub(crate) fn add(&mut self, id: u32, t: i64) {
+        self.start_ns = self.start_ns.min(t);
+        self.end_ns = self.end_ns.max(t);
+        self.channels.insert(id);
+    }
+
+    /// Whether `filter` can select a message of this chunk; `selected(id)` tells whether the
+    /// channel with file id `id` is read.
+    pub(crate) fn wanted(&self, filter: &ReadFilter, selected: impl Fn(u32) -> bool) -> bool {
+        filter.overlaps(self.start_ns, self.end_ns) && self.channels.iter().any(|&id| selected(id))
+    }
+}
+
 /// What a loaded segment yields: messages in log-time order.
 pub(crate) type SegmentIter<'a> = Box<dyn Iterator<Item = Result<RawMessage, IngestError>> + 'a>;
 
@@ -381,6 +415,26 @@ mod tests {
         assert_eq!(m.next().unwrap().unwrap().log_time_ns, 100);
         assert!(loaded.get());
         assert!(m.next().is_none());
+    }
+
+    #[test]
+    fn a_chunk_is_wanted_only_for_its_channels_and_times() {
+        let mut c = ChunkSpan::new(8, 100);
+        c.add(3, 100);
+        c.add(3, 200);
+        let all = ReadFilter::all();
+        assert!(c.wanted(&all, |id| id == 3));
+        assert!(!c.wanted(&all, |id| id == 4));
+        let late = ReadFilter {
+            start_ns: Some(201),
+            ..ReadFilter::all()
+        };
+        assert!(!c.wanted(&late, |_| true));
+        let early = ReadFilter {
+            end_ns: Some(100),
+            ..ReadFilter::all()
+        };
+        assert!(!c.wanted(&early, |_| true));
     }
 
     #[test]

@@ -18,7 +18,7 @@ use std::rc::Rc;
 
 use super::compression::{DecompressError, decompress};
 use super::error::{IngestError, Warning, Warnings};
-use super::recording::{Channel, RawMessage, ReadFilter, Schema, Segment, SegmentIter};
+use super::recording::{Channel, ChunkSpan, RawMessage, ReadFilter, Schema, Segment, SegmentIter};
 
 /// The first line of every ROS 1 bag of format 2.0.
 pub const MAGIC: &[u8] = b"#ROSBAG V2.0\n";
@@ -205,13 +205,6 @@ fn connection_channel(r: &RawRecord<'_>) -> Result<(u32, Channel), String> {
     Ok((conn, channel))
 }
 
-/// A chunk to load: its offset and the earliest log time in it.
-#[derive(Debug, Clone, Copy)]
-struct ChunkRef {
-    offset: u64,
-    start_ns: i64,
-}
-
 /// What a ROS 1 bag holds, gathered at open.
 pub(crate) struct Rosbag1Contents {
     pub channels: Vec<Channel>,
@@ -226,7 +219,7 @@ pub(crate) struct Rosbag1Source {
     path: PathBuf,
     map: memmap2::Mmap,
     strict: bool,
-    chunks: Vec<ChunkRef>,
+    chunks: Vec<ChunkSpan>,
     /// Connection id → recording channel index.
     conn_index: BTreeMap<u32, usize>,
 }
@@ -335,7 +328,7 @@ fn bag_header(path: &Path, b: &[u8]) -> Result<(u64, usize), IngestError> {
 
 /// The index: connection records and chunk infos after `index_pos`, and the index-data records
 /// after each chunk; `Err` means "not usable, scan instead".
-fn from_index(b: &[u8], index_pos: u64) -> Result<(Conns, Vec<ChunkRef>, Vec<String>), String> {
+fn from_index(b: &[u8], index_pos: u64) -> Result<(Conns, Vec<ChunkSpan>, Vec<String>), String> {
     let mut pos = usize::try_from(index_pos).map_err(|_| "index_pos out of range")?;
     if index_pos == 0 || pos >= b.len() {
         return Err("no index section".into());
@@ -362,7 +355,7 @@ fn from_index(b: &[u8], index_pos: u64) -> Result<(Conns, Vec<ChunkRef>, Vec<Str
             return Err(format!("chunk_pos {cp} is not a chunk"));
         }
         compressions.push(chunk.str_field("compression").unwrap_or_default());
-        let mut start = i64::MAX;
+        let mut span: Option<ChunkSpan> = None;
         let mut next = chunk.end;
         while let Some(ix) = record_at(b, next)?.filter(|r| r.op == OP_INDEX) {
             let conn = ix.u32_field("conn")?;
@@ -372,17 +365,13 @@ fn from_index(b: &[u8], index_pos: u64) -> Result<(Conns, Vec<ChunkRef>, Vec<Str
             }
             for e in ix.data.chunks_exact(12) {
                 let t = ros_time(&e[..8]).ok_or("bad index time")?;
-                start = start.min(t);
+                span.get_or_insert_with(|| ChunkSpan::new(cp, t))
+                    .add(conn, t);
                 conns.count(conn, t);
             }
             next = ix.end;
         }
-        if start != i64::MAX {
-            chunks.push(ChunkRef {
-                offset: cp,
-                start_ns: start,
-            });
-        }
+        chunks.extend(span);
     }
     Ok((conns, chunks, compressions))
 }
@@ -394,7 +383,7 @@ fn scan(
     first: usize,
     strict: bool,
     warnings: &mut Warnings,
-) -> Result<(Conns, Vec<ChunkRef>, Vec<String>), IngestError> {
+) -> Result<(Conns, Vec<ChunkSpan>, Vec<String>), IngestError> {
     let mut conns = Conns::default();
     let mut chunks = Vec::new();
     let mut compressions = Vec::new();
@@ -422,13 +411,9 @@ fn scan(
             },
             OP_CHUNK => {
                 compressions.push(r.str_field("compression").unwrap_or_default());
-                if let Some(start) = scan_chunk(path, pos as u64, &r, &mut conns, strict, warnings)?
-                {
-                    chunks.push(ChunkRef {
-                        offset: pos as u64,
-                        start_ns: start,
-                    });
-                }
+                chunks.extend(scan_chunk(
+                    path, pos as u64, &r, &mut conns, strict, warnings,
+                )?);
             }
             OP_MESSAGE => warnings.push(Warning {
                 message: format!(
@@ -443,7 +428,7 @@ fn scan(
     Ok((conns, chunks, compressions))
 }
 
-/// Learns connections and counts from one chunk; the earliest time in it, if any message.
+/// Learns connections and counts from one chunk; its span, if it holds any message.
 fn scan_chunk(
     path: &Path,
     offset: u64,
@@ -451,7 +436,7 @@ fn scan_chunk(
     conns: &mut Conns,
     strict: bool,
     warnings: &mut Warnings,
-) -> Result<Option<i64>, IngestError> {
+) -> Result<Option<ChunkSpan>, IngestError> {
     let content = match chunk_records(path, offset, r) {
         Ok(c) => c,
         Err(e) => {
@@ -459,7 +444,7 @@ fn scan_chunk(
             return Ok(None);
         }
     };
-    let mut start = None;
+    let mut span: Option<ChunkSpan> = None;
     walk_chunk(path, offset, &content, strict, warnings, |rec| {
         match rec.op {
             OP_CONNECTION => {
@@ -469,14 +454,16 @@ fn scan_chunk(
             }
             OP_MESSAGE => {
                 let t = rec.time_field("time")?;
-                conns.count(rec.u32_field("conn")?, t);
-                start = Some(start.map_or(t, |s: i64| s.min(t)));
+                let conn = rec.u32_field("conn")?;
+                conns.count(conn, t);
+                span.get_or_insert_with(|| ChunkSpan::new(offset, t))
+                    .add(conn, t);
                 Ok(())
             }
             _ => Ok(()),
         }
     })?;
-    Ok(start)
+    Ok(span)
 }
 
 /// Calls `each` on every record of a decompressed chunk; damage skips the rest of the chunk
@@ -567,16 +554,20 @@ impl Rosbag1Source {
         selected: &Rc<[bool]>,
         filter: &ReadFilter,
     ) -> Vec<Segment<'a>> {
+        let is_selected = |conn: u32| {
+            self.conn_index
+                .get(&conn)
+                .is_some_and(|&i| selected.get(i).copied().unwrap_or(false))
+        };
         self.chunks
             .iter()
-            .filter(|c| filter.end_ns.is_none_or(|e| c.start_ns < e))
-            .map(|&c| {
-                let selected = Rc::clone(selected);
-                let filter = filter.clone();
+            .filter(|c| c.wanted(filter, is_selected))
+            .map(|c| {
+                let (offset, selected, filter) = (c.offset, Rc::clone(selected), filter.clone());
                 Segment {
                     start_ns: c.start_ns,
-                    order: c.offset,
-                    load: Box::new(move |w| self.load_chunk(c.offset, &selected, &filter, w)),
+                    order: offset,
+                    load: Box::new(move |w| self.load_chunk(offset, &selected, &filter, w)),
                 }
             })
             .collect()
