@@ -2,7 +2,8 @@
 //!
 //! Stages (see `../shared/DESIGN.md`): [`model`] holds the domain types every stage shares;
 //! [`plan`] turns a target structure into a physically executable assembly order by
-//! Assembly-by-Disassembly; [`robot`] holds the arms' kinematics and the grippers.
+//! Assembly-by-Disassembly; [`ingest`] reads recordings (MCAP, ROS 2 and ROS 1 bags) and
+//! decodes their messages; [`robot`] holds the arms' kinematics and the grippers.
 //!
 //! ```
 //! use duplo_batch::model::{Catalog, TargetSpec};
@@ -14,7 +15,6 @@
 //! assert_eq!(report.units, 1); // its three plate-layer bricks need one two-brick unit
 //! println!("{}", report.to_text());
 //! ```
-//!
 
 pub mod ingest;
 pub mod model;

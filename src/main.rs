@@ -8,6 +8,7 @@ use std::process::ExitCode;
 use anyhow::Context;
 use clap::ValueEnum;
 use clap::{Parser, Subcommand};
+use duplo_batch::ingest::{self, IngestError, OpenOptions, report::InspectReport};
 use duplo_batch::model::{Catalog, CatalogError, SpecError, TargetSpec};
 use duplo_batch::plan::{self, GraspMode, PlanConfig, PlanReport, Stability};
 
@@ -32,6 +33,18 @@ struct Cli {
 enum Command {
     /// List the brick types of the catalog.
     Catalog,
+    /// Show what a recording holds (MCAP, ROS 2 bag, ROS 1 bag): format, size, duration,
+    /// compression, topics with type, count and frequency, attachments, metadata.
+    Inspect {
+        /// The recording: an .mcap file, a ROS 2 bag directory or .db3 file, a ROS 1 .bag.
+        log: PathBuf,
+        /// Print the report as JSON (the contract in README.md, `inspect`).
+        #[arg(long)]
+        json: bool,
+        /// Fail on a damaged chunk instead of skipping it with a warning.
+        #[arg(long)]
+        strict: bool,
+    },
     /// Plan an assembly order for a target spec (or every spec in a folder).
     Plan(PlanArgs),
     /// Write target specs: random ones in the character of a benchmark tier, or one large
@@ -179,7 +192,7 @@ impl<E: Into<anyhow::Error>> From<E> for Failure {
 fn exit_code(error: &anyhow::Error) -> u8 {
     let bad_input = error
         .chain()
-        .any(|e| e.is::<CatalogError>() || e.is::<SpecError>());
+        .any(|e| e.is::<CatalogError>() || e.is::<SpecError>() || e.is::<IngestError>());
     if bad_input { 2 } else { 1 }
 }
 
@@ -198,6 +211,7 @@ fn run(cli: Cli) -> Result<ExitCode, Failure> {
     let catalog = load_catalog(cli.catalog.as_deref())?;
     match cli.command {
         Command::Catalog => cmd_catalog(&catalog),
+        Command::Inspect { log, json, strict } => cmd_inspect(&log, json, strict),
         Command::Plan(args) => cmd_plan(&args, &catalog),
         Command::Structures(args) => cmd_structures(&args, &catalog),
     }
@@ -233,6 +247,20 @@ fn cmd_catalog(catalog: &Catalog) -> Result<ExitCode, Failure> {
             t.mass_kg,
             t.colors.join(", ")
         );
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn cmd_inspect(log: &std::path::Path, json: bool, strict: bool) -> Result<ExitCode, Failure> {
+    let recording = ingest::open(log, &OpenOptions { strict })?;
+    let report = InspectReport::of(&recording);
+    for warning in &report.warnings {
+        eprintln!("warning: {warning}");
+    }
+    if json {
+        sayln!("{}", serde_json::to_string_pretty(&report)?);
+    } else {
+        say!("{}", report.to_text());
     }
     Ok(ExitCode::SUCCESS)
 }
