@@ -440,15 +440,21 @@ fn truncated_ros1_bag_keeps_the_chunks_before_the_damage() {
         .iter()
         .map(|w| w.message.as_str())
         .collect();
-    assert_eq!(warnings.len(), 1, "{warnings:?}");
+    assert_eq!(warnings.len(), 2, "{warnings:?}");
     assert!(
-        warnings[0].starts_with(&format!(
+        warnings[0].starts_with(&format!("{}: index section at byte ", path.display()))
+            && warnings[0].ends_with(&format!("unusable (it starts past the end of the file, which has {cut} bytes); the bag is scanned")),
+        "{}",
+        warnings[0]
+    );
+    assert!(
+        warnings[1].starts_with(&format!(
             "{}: truncated at byte {}: record ",
             path.display(),
             chunk_at[2]
         )),
         "{}",
-        warnings[0]
+        warnings[1]
     );
     assert_eq!(rec.message_count(), 2);
     let got: Vec<_> = rec
@@ -552,4 +558,29 @@ fn a_filter_does_not_load_chunks_it_cannot_select() {
         rec.messages(&ReadFilter::all()).any(|m| m.is_err()),
         "the damaged chunk is read when selected"
     );
+}
+
+/// A chunk-info record whose count disagrees with the index records makes the index
+/// unusable: a warning says so, the bag is scanned, and nothing is lost.
+#[test]
+fn a_ros1_index_that_disagrees_is_not_trusted() {
+    let src = external("rosbagjs-fixtures/fixtures/example-unsorted-chunks.bag");
+    let mut bytes = std::fs::read(&src).unwrap();
+    let infos = ros1_records(&bytes, 0x06);
+    assert_eq!(infos.len(), 3);
+    // Chunk info data is (conn u32, count u32) pairs, at the end of the record.
+    let header_len = u32::from_le_bytes(bytes[infos[0]..infos[0] + 4].try_into().unwrap()) as usize;
+    let count_at = infos[0] + 4 + header_len + 4 + 4;
+    bytes[count_at..count_at + 4].copy_from_slice(&7u32.to_le_bytes());
+    let dir = tempfile::tempdir().unwrap();
+    let path = write_temp(&dir, "badindex.bag", &bytes);
+    let rec = ingest::open(&path, &OpenOptions::default()).unwrap();
+    assert!(!rec.info().indexed);
+    let w = &rec.warnings().as_slice()[0].message;
+    assert!(
+        w.starts_with(&format!("{}: index section at byte ", path.display()))
+            && w.contains("chunk info lists 7 messages, its index records 1"),
+        "{w}"
+    );
+    assert_eq!(rec.message_count(), 3);
 }

@@ -291,6 +291,16 @@ fn rosbag2_source_facts_hold() {
             .iter()
             .all(|c| c.message_encoding == "wrong_format")
     );
+    // A metadata.yaml path stands for its bag directory.
+    let via_yaml = ingest::open(
+        external("rosbag2-test-bags/rosbag2_tests/resources/sqlite3/cdr_test/metadata.yaml"),
+        &OpenOptions::default(),
+    )
+    .unwrap();
+    assert_eq!(
+        (via_yaml.format(), via_yaml.message_count()),
+        (Format::Rosbag2, 7)
+    );
     // test_bag_for_seek's MCAP names its type without /msg/.
     let seek = ingest::open(
         external("rosbag2-test-bags/rosbag2_transport/test/resources/mcap/test_bag_for_seek"),

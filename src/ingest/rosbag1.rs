@@ -330,8 +330,15 @@ fn bag_header(path: &Path, b: &[u8]) -> Result<(u64, usize), IngestError> {
 /// after each chunk; `Err` means "not usable, scan instead".
 fn from_index(b: &[u8], index_pos: u64) -> Result<(Conns, Vec<ChunkSpan>, Vec<String>), String> {
     let mut pos = usize::try_from(index_pos).map_err(|_| "index_pos out of range")?;
-    if index_pos == 0 || pos >= b.len() {
+    if index_pos == 0 {
         return Err("no index section".into());
+    }
+    // An index section that starts at the end of the file is empty: a bag without messages.
+    if pos > b.len() {
+        return Err(format!(
+            "it starts past the end of the file, which has {} bytes",
+            b.len()
+        ));
     }
     let mut conns = Conns::default();
     let mut chunk_pos = Vec::new();
@@ -341,14 +348,14 @@ fn from_index(b: &[u8], index_pos: u64) -> Result<(Conns, Vec<ChunkSpan>, Vec<St
                 let (conn, ch) = connection_channel(&r)?;
                 conns.channels.entry(conn).or_insert(ch);
             }
-            OP_CHUNK_INFO => chunk_pos.push(r.u64_field("chunk_pos")?),
+            OP_CHUNK_INFO => chunk_pos.push((r.u64_field("chunk_pos")?, chunk_info_total(&r)?)),
             _ => {}
         }
         pos = r.end;
     }
     let mut chunks = Vec::new();
     let mut compressions = Vec::new();
-    for cp in chunk_pos {
+    for (cp, listed) in chunk_pos {
         let at = usize::try_from(cp).map_err(|_| "chunk_pos out of range")?;
         let chunk = record_at(b, at)?.ok_or("chunk_pos past the end")?;
         if chunk.op != OP_CHUNK {
@@ -356,6 +363,7 @@ fn from_index(b: &[u8], index_pos: u64) -> Result<(Conns, Vec<ChunkSpan>, Vec<St
         }
         compressions.push(chunk.str_field("compression").unwrap_or_default());
         let mut span: Option<ChunkSpan> = None;
+        let mut found = 0u64;
         let mut next = chunk.end;
         while let Some(ix) = record_at(b, next)?.filter(|r| r.op == OP_INDEX) {
             let conn = ix.u32_field("conn")?;
@@ -368,12 +376,30 @@ fn from_index(b: &[u8], index_pos: u64) -> Result<(Conns, Vec<ChunkSpan>, Vec<St
                 span.get_or_insert_with(|| ChunkSpan::new(cp, t))
                     .add(conn, t);
                 conns.count(conn, t);
+                found += 1;
             }
             next = ix.end;
+        }
+        if found != listed {
+            return Err(format!(
+                "chunk at {cp}: chunk info lists {listed} messages, its index records {found}"
+            ));
         }
         chunks.extend(span);
     }
     Ok((conns, chunks, compressions))
+}
+
+/// The message count a chunk-info record gives: the sum of its `(conn, count)` pairs.
+fn chunk_info_total(r: &RawRecord<'_>) -> Result<u64, String> {
+    let n = r.u32_field("count")? as usize;
+    if r.data.len() != n.saturating_mul(8) {
+        return Err("chunk info data length does not match its count".into());
+    }
+    Ok(r.data
+        .chunks_exact(8)
+        .map(|p| u64::from(le_u32(&p[4..]).unwrap_or(0)))
+        .sum())
 }
 
 /// One pass over every record (chunks decompressed): for bags without a usable index.
@@ -520,7 +546,12 @@ impl Rosbag1Source {
         let mut warnings = Warnings::default();
         let (conns, chunks, compressions, indexed) = match from_index(b, index_pos) {
             Ok((c, ch, comp)) => (c, ch, comp, true),
-            Err(_) => {
+            Err(reason) => {
+                if index_pos != 0 {
+                    warnings.push(Warning {
+                        message: format!("{}: index section at byte {index_pos} unusable ({reason}); the bag is scanned", path.display()),
+                    });
+                }
                 let (c, ch, comp) = scan(path, b, first, strict, &mut warnings)?;
                 (c, ch, comp, false)
             }
