@@ -316,7 +316,9 @@ fn a_string_length_that_lies_skips_the_record() {
     assert_eq!(
         warnings[0],
         format!(
-            "{}: at byte {offset}: bad record (opcode 0x04): Record parse failed; record skipped",
+            // The channel body: ids (4), topic (4 + 4), encoding "json" (4 + 4), metadata (4):
+            // 16 bytes after the topic's length.
+            "{}: at byte {offset}: bad record (opcode 0x04): string claims 4294967280 bytes, 16 remain; record skipped",
             path.display()
         )
     );
@@ -334,7 +336,7 @@ fn a_string_length_that_lies_skips_the_record() {
     assert_eq!(
         strict.to_string(),
         format!(
-            "{}: at byte {offset}: bad record (opcode 0x04): Record parse failed",
+            "{}: at byte {offset}: bad record (opcode 0x04): string claims 4294967280 bytes, 16 remain",
             path.display()
         )
     );
@@ -583,4 +585,26 @@ fn a_ros1_index_that_disagrees_is_not_trusted() {
         "{w}"
     );
     assert_eq!(rec.message_count(), 3);
+}
+
+/// Regression (found by fuzz/open_recording): a string length that lies in the header made
+/// the mcap crate reserve the claimed 4 GiB before reading. It is now checked first.
+#[test]
+fn a_header_string_length_that_lies_is_refused_before_parsing() {
+    let (mut bytes, _) = good_mcap(None);
+    // Header record at byte 8: opcode, u64 length, then the profile string's u32 length.
+    bytes[17..21].copy_from_slice(&0xFFFF_FFF0u32.to_le_bytes());
+    let dir = tempfile::tempdir().unwrap();
+    let path = write_temp(&dir, "header.mcap", &bytes);
+    let mut stream = RecordStream::new(&path, &bytes, true);
+    let err = stream.next_record().unwrap().err().unwrap();
+    assert!(
+        err.to_string().starts_with(&format!(
+            "{}: at byte 8: bad record (opcode 0x01): string claims 4294967280 bytes, ",
+            path.display()
+        )),
+        "{err}"
+    );
+    let rec = ingest::open(&path, &OpenOptions::default()).unwrap();
+    assert_eq!(rec.message_count(), N, "only the header is lost");
 }

@@ -113,25 +113,6 @@ fn next_range(content: &[u8], pos: usize) -> Result<Option<(u8, usize, usize)>, 
     Ok(Some((op, start, start + len as usize)))
 }
 
-/// Whether an attachment body is long enough for its header and CRC (the `mcap` crate slices
-/// `body.len() - 4` without checking).
-fn attachment_fits(body: &[u8]) -> bool {
-    let read_u32 = |at: usize| -> Option<usize> {
-        let b = body.get(at..at + 4)?;
-        Some(u32::from_le_bytes([b[0], b[1], b[2], b[3]]) as usize)
-    };
-    let name_at = 16;
-    let Some(name_len) = read_u32(name_at) else {
-        return false;
-    };
-    let media_at = name_at + 4 + name_len;
-    let Some(media_len) = read_u32(media_at) else {
-        return false;
-    };
-    let header_len = media_at + 4 + media_len + 8;
-    body.len() >= header_len.saturating_add(4)
-}
-
 /// `mcap::parse_record` with the crate's unchecked cases guarded; errors name the offset.
 pub(crate) fn parse_at<'r>(
     path: &Path,
@@ -139,13 +120,13 @@ pub(crate) fn parse_at<'r>(
     op: u8,
     body: &'r [u8],
 ) -> Result<Record<'r>, IngestError> {
-    if op == op::ATTACHMENT && !attachment_fits(body) {
-        return Err(IngestError::corrupt(
+    super::mcap_guard::check_lengths(op, body).map_err(|reason| {
+        IngestError::corrupt(
             path,
             offset,
-            "attachment record shorter than its header",
-        ));
-    }
+            format!("bad record (opcode {op:#04x}): {reason}"),
+        )
+    })?;
     mcap::parse_record(op, body).map_err(|e| {
         IngestError::corrupt(path, offset, format!("bad record (opcode {op:#04x}): {e}"))
     })
@@ -545,8 +526,43 @@ impl Defs {
     }
 }
 
+/// Whether every record of the summary section passes [`super::mcap_guard`], so the
+/// crate's summary reader never sees a lying string length.
+fn summary_lengths_ok(buf: &[u8]) -> bool {
+    const FOOTER_RECORD: usize = 1 + 8 + 20;
+    let Some(footer_at) = buf.len().checked_sub(MAGIC.len() + FOOTER_RECORD) else {
+        return false;
+    };
+    if buf[footer_at] != op::FOOTER {
+        return false;
+    }
+    let mut start = [0u8; 8];
+    start.copy_from_slice(&buf[footer_at + 9..footer_at + 17]);
+    let Ok(mut pos) = usize::try_from(u64::from_le_bytes(start)) else {
+        return false;
+    };
+    if pos == 0 {
+        return true;
+    }
+    while pos < footer_at {
+        match next_range(&buf[..footer_at], pos) {
+            Ok(Some((opcode, body_start, end))) => {
+                if super::mcap_guard::check_lengths(opcode, &buf[body_start..end]).is_err() {
+                    return false;
+                }
+                pos = end;
+            }
+            _ => return false,
+        }
+    }
+    pos == footer_at
+}
+
 fn read_summary(buf: &[u8]) -> Result<Option<mcap::Summary>, mcap::McapError> {
     if buf.len() < 2 * MAGIC.len() || &buf[buf.len() - MAGIC.len()..] != MAGIC {
+        return Ok(None);
+    }
+    if !summary_lengths_ok(buf) {
         return Ok(None);
     }
     let options = SummaryReaderOptions::default()

@@ -30,6 +30,7 @@
 pub mod compression;
 pub mod detect;
 pub mod error;
+mod mcap_guard;
 pub mod mcap_json;
 pub mod mcap_reader;
 pub mod recording;
