@@ -18,8 +18,10 @@ enum Field {
     Str,
     /// `u32` byte length + (string, string) pairs.
     StrMap,
-    /// `u32` byte length + fixed-size entries (parsed one by one, so bounded by the body).
-    IntMap,
+    /// `u32` byte length + entries of this many bytes (parsed one by one, so bounded by the
+    /// body; the crate reads whole entries while fewer than `byte length` bytes are read, so
+    /// a length that is not a multiple of the entry size moves the next field).
+    IntMap(usize),
 }
 
 use Field::{Fixed, IntMap, Str, StrMap};
@@ -31,7 +33,7 @@ fn layout(opcode: u8) -> &'static [Field] {
         op::SCHEMA => &[Fixed(2), Str, Str],
         op::CHANNEL => &[Fixed(4), Str, Str, StrMap],
         op::CHUNK => &[Fixed(28), Str],
-        op::CHUNK_INDEX => &[Fixed(32), IntMap, Fixed(8), Str],
+        op::CHUNK_INDEX => &[Fixed(32), IntMap(10), Fixed(8), Str],
         op::ATTACHMENT => &[Fixed(16), Str, Str, Fixed(12)],
         op::ATTACHMENT_INDEX => &[Fixed(40), Str, Str],
         op::METADATA => &[Str, StrMap],
@@ -55,6 +57,8 @@ fn skip_len(body: &[u8], at: usize, what: &str) -> Result<usize, String> {
     Ok(at + 4 + len)
 }
 
+/// Like the crate, reads (key, value) pairs while fewer than the map's byte length are read:
+/// the next field starts where the last pair ends, which may be past the stated length.
 fn skip_str_map(body: &[u8], at: usize) -> Result<usize, String> {
     let end = skip_len(body, at, "map")?;
     let mut p = at + 4;
@@ -62,7 +66,17 @@ fn skip_str_map(body: &[u8], at: usize) -> Result<usize, String> {
         p = skip_len(body, p, "map key")?;
         p = skip_len(body, p, "map value")?;
     }
-    Ok(end)
+    Ok(p)
+}
+
+fn skip_int_map(body: &[u8], at: usize, entry: usize) -> Result<usize, String> {
+    let end = skip_len(body, at, "map")?;
+    let byte_len = end - at - 4;
+    let p = at + 4 + byte_len.div_ceil(entry) * entry;
+    if p > body.len() {
+        return Err("map entries run past the record".into());
+    }
+    Ok(p)
 }
 
 /// Whether the lengths in a record body are all within it.
@@ -74,7 +88,7 @@ pub(crate) fn check_lengths(opcode: u8, body: &[u8]) -> Result<(), String> {
             Fixed(_) => return Err("record shorter than its fixed fields".into()),
             Str => skip_len(body, at, "string")?,
             StrMap => skip_str_map(body, at)?,
-            IntMap => skip_len(body, at, "map")?,
+            IntMap(entry) => skip_int_map(body, at, entry)?,
         };
     }
     // For an attachment, the last Fixed(12) is its data length (8) and CRC (4): the crate
@@ -121,6 +135,22 @@ mod tests {
         assert_eq!(
             check_lengths(op::METADATA, &body),
             Err("map value claims 1000 bytes, 1 remain".into())
+        );
+    }
+
+    #[test]
+    fn an_int_map_of_odd_length_moves_the_next_string_as_the_crate_reads_it() {
+        // Chunk index: 32 fixed bytes, a map claiming 5 bytes (the crate reads one 10-byte
+        // entry), 8 fixed bytes, then the compression string.
+        let mut body = vec![0u8; 32];
+        body.extend_from_slice(&5u32.to_le_bytes());
+        body.extend_from_slice(&[0u8; 10]);
+        body.extend_from_slice(&[0u8; 8]);
+        body.extend_from_slice(&0xFFFF_0000u32.to_le_bytes());
+        assert!(
+            check_lengths(op::CHUNK_INDEX, &body)
+                .unwrap_err()
+                .starts_with("string claims 4294901760 bytes")
         );
     }
 

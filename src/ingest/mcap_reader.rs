@@ -12,8 +12,10 @@
 //! read in log-time order, which the crate's indexed reader cannot do without chunk indexes.
 //!
 //! Bounds: a record length is checked against the bytes that remain before anything is sliced
-//! or allocated (a length that lies reads as a truncation); decompression grows its buffer with
-//! the bytes actually produced (see [`super::compression`]). Memory held while reading: the
+//! or allocated (a length that lies reads as a truncation); the lengths inside a record are
+//! checked by [`super::mcap_guard`] before the crate parses it (the crate would reserve a
+//! string's claimed length); decompression grows its buffer with the bytes actually produced
+//! (see [`super::compression`]). Memory held while reading: the
 //! chunks that overlap in time, and for an unchunked file an index of 16 bytes per message.
 
 use std::borrow::Cow;

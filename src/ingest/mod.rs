@@ -27,7 +27,7 @@
 //! # Ok::<(), duplo_batch::ingest::IngestError>(())
 //! ```
 
-pub mod compression;
+mod compression;
 pub mod detect;
 pub mod error;
 mod mcap_guard;
@@ -54,8 +54,9 @@ use rosbag2::{Rosbag2Contents, Rosbag2Source};
 /// How to open a recording.
 #[derive(Debug, Clone, Default, PartialEq, Eq)]
 pub struct OpenOptions {
-    /// Damaged chunks (CRC mismatch, unknown compression, records overrunning the chunk) are
-    /// errors instead of being skipped with a warning.
+    /// Damaged chunks (CRC mismatch, unknown compression, records overrunning the chunk) and
+    /// malformed records are errors instead of being skipped with a warning. A truncated file
+    /// is a warning either way: everything before the cut is read.
     pub strict: bool,
 }
 
@@ -281,5 +282,18 @@ impl Recording {
             Source::Mcap(files) if files.len() == 1 => files[0].summary.as_ref(),
             _ => None,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A batch opens recordings on worker threads: an open recording must move between them.
+    #[test]
+    fn a_recording_can_move_to_another_thread() {
+        fn is_send<T: Send>() {}
+        is_send::<Recording>();
+        is_send::<IngestError>();
     }
 }
