@@ -8,7 +8,9 @@ use duplo_batch::ingest::{self, OpenOptions, ReadFilter};
 use libfuzzer_sys::fuzz_target;
 
 fuzz_target!(|data: &[u8]| {
-    let Some((&pick, rest)) = data.split_first() else { return };
+    let Some((&pick, rest)) = data.split_first() else {
+        return;
+    };
     let prefix: &[u8] = match pick % 3 {
         0 => duplo_batch::ingest::mcap_reader::MAGIC,
         1 => duplo_batch::ingest::rosbag1::MAGIC,
