@@ -316,7 +316,9 @@ fn a_string_length_that_lies_skips_the_record() {
     assert_eq!(
         warnings[0],
         format!(
-            "{}: at byte {offset}: bad record (opcode 0x04): Record parse failed; record skipped",
+            // The channel body: ids (4), topic (4 + 4), encoding "json" (4 + 4), metadata (4):
+            // 16 bytes after the topic's length.
+            "{}: at byte {offset}: bad record (opcode 0x04): string claims 4294967280 bytes, 16 remain; record skipped",
             path.display()
         )
     );
@@ -334,7 +336,7 @@ fn a_string_length_that_lies_skips_the_record() {
     assert_eq!(
         strict.to_string(),
         format!(
-            "{}: at byte {offset}: bad record (opcode 0x04): Record parse failed",
+            "{}: at byte {offset}: bad record (opcode 0x04): string claims 4294967280 bytes, 16 remain",
             path.display()
         )
     );
@@ -440,15 +442,21 @@ fn truncated_ros1_bag_keeps_the_chunks_before_the_damage() {
         .iter()
         .map(|w| w.message.as_str())
         .collect();
-    assert_eq!(warnings.len(), 1, "{warnings:?}");
+    assert_eq!(warnings.len(), 2, "{warnings:?}");
     assert!(
-        warnings[0].starts_with(&format!(
+        warnings[0].starts_with(&format!("{}: index section at byte ", path.display()))
+            && warnings[0].ends_with(&format!("unusable (it starts past the end of the file, which has {cut} bytes); the bag is scanned")),
+        "{}",
+        warnings[0]
+    );
+    assert!(
+        warnings[1].starts_with(&format!(
             "{}: truncated at byte {}: record ",
             path.display(),
             chunk_at[2]
         )),
         "{}",
-        warnings[0]
+        warnings[1]
     );
     assert_eq!(rec.message_count(), 2);
     let got: Vec<_> = rec
@@ -552,4 +560,51 @@ fn a_filter_does_not_load_chunks_it_cannot_select() {
         rec.messages(&ReadFilter::all()).any(|m| m.is_err()),
         "the damaged chunk is read when selected"
     );
+}
+
+/// A chunk-info record whose count disagrees with the index records makes the index
+/// unusable: a warning says so, the bag is scanned, and nothing is lost.
+#[test]
+fn a_ros1_index_that_disagrees_is_not_trusted() {
+    let src = external("rosbagjs-fixtures/fixtures/example-unsorted-chunks.bag");
+    let mut bytes = std::fs::read(&src).unwrap();
+    let infos = ros1_records(&bytes, 0x06);
+    assert_eq!(infos.len(), 3);
+    // Chunk info data is (conn u32, count u32) pairs, at the end of the record.
+    let header_len = u32::from_le_bytes(bytes[infos[0]..infos[0] + 4].try_into().unwrap()) as usize;
+    let count_at = infos[0] + 4 + header_len + 4 + 4;
+    bytes[count_at..count_at + 4].copy_from_slice(&7u32.to_le_bytes());
+    let dir = tempfile::tempdir().unwrap();
+    let path = write_temp(&dir, "badindex.bag", &bytes);
+    let rec = ingest::open(&path, &OpenOptions::default()).unwrap();
+    assert!(!rec.info().indexed);
+    let w = &rec.warnings().as_slice()[0].message;
+    assert!(
+        w.starts_with(&format!("{}: index section at byte ", path.display()))
+            && w.contains("chunk info lists 7 messages, its index records 1"),
+        "{w}"
+    );
+    assert_eq!(rec.message_count(), 3);
+}
+
+/// Regression (found by fuzz/open_recording): a string length that lies in the header made
+/// the mcap crate reserve the claimed 4 GiB before reading. It is now checked first.
+#[test]
+fn a_header_string_length_that_lies_is_refused_before_parsing() {
+    let (mut bytes, _) = good_mcap(None);
+    // Header record at byte 8: opcode, u64 length, then the profile string's u32 length.
+    bytes[17..21].copy_from_slice(&0xFFFF_FFF0u32.to_le_bytes());
+    let dir = tempfile::tempdir().unwrap();
+    let path = write_temp(&dir, "header.mcap", &bytes);
+    let mut stream = RecordStream::new(&path, &bytes, true);
+    let err = stream.next_record().unwrap().err().unwrap();
+    assert!(
+        err.to_string().starts_with(&format!(
+            "{}: at byte 8: bad record (opcode 0x01): string claims 4294967280 bytes, ",
+            path.display()
+        )),
+        "{err}"
+    );
+    let rec = ingest::open(&path, &OpenOptions::default()).unwrap();
+    assert_eq!(rec.message_count(), N, "only the header is lost");
 }
