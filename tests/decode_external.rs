@@ -300,3 +300,94 @@ fn real_camera_jpegs_decode_to_their_camera_info_size() {
         info.k
     );
 }
+
+/// rosbag2 .db3 files that store no definitions: only the registry's fallback can decode
+/// them. The shipped standard types plus the test_msgs `.msg` files from `_msgdefs/` (added
+/// with `Registry::add_definition`, as a user would for custom types) must decode every
+/// message as rosbags does with the same `.msg` files; types neither ships (rcl_interfaces)
+/// must be a `NoDefinition` error.
+#[test]
+fn db3_files_without_definitions_decode_through_the_fallback() {
+    use duplo_batch::ingest::decode::DefinitionError;
+    let bags = external("rosbag2-test-bags");
+    let msgdefs = bags.join("_msgdefs");
+    let mut registry = Registry::new().expect("shipped");
+    for entry in std::fs::read_dir(msgdefs.join("test_msgs/msg")).expect("_msgdefs") {
+        let path = entry.expect("entry").path();
+        let stem = path.file_stem().and_then(|s| s.to_str()).expect("name");
+        let text = std::fs::read_to_string(&path).expect("utf-8 .msg");
+        registry
+            .add_definition(&format!("test_msgs/msg/{stem}"), &text)
+            .unwrap_or_else(|e| panic!("{stem}: {e}"));
+    }
+    let files = [
+        "rosbag2_py/test/resources/sqlite3/wbag/wbag_0.db3",
+        "rosbag2_py/test/resources/sqlite3/talker/talker.db3",
+        "rosbag2_py/test/resources/sqlite3/reindex_test_bags/multiple_files/multiple_files_0.db3",
+        "rosbag2_transport/test/resources/sqlite3/rewriter_a/rewriter_a_0.db3",
+        "rosbag2_transport/test/resources/sqlite3/rewriter_b/rewriter_b_0.db3",
+        "rosbag2_transport/test/resources/sqlite3/test_bag_for_seek/test_bag_for_seek_0.db3",
+    ];
+    let paths: Vec<String> = files
+        .iter()
+        .map(|f| bags.join(f).display().to_string())
+        .collect();
+    let mut args = vec![msgdefs.to_str().expect("utf-8")];
+    args.extend(paths.iter().map(String::as_str));
+    let cases = run_peer("sqlite_messages.py", &args).expect("peer");
+    let (mut matched, mut missing, mut failures) =
+        (BTreeMap::<String, usize>::new(), 0, Vec::new());
+    for case in &cases {
+        assert!(
+            case.schema.is_empty(),
+            "{} carries a definition",
+            case.label()
+        );
+        let decoder = match registry.decoder_for(&channel(case)) {
+            Ok(d) => d,
+            Err(DefinitionError::NoDefinition { type_name }) => {
+                assert!(
+                    type_name.starts_with("rcl_interfaces/"),
+                    "{type_name} should be known"
+                );
+                missing += 1;
+                continue;
+            }
+            Err(e) => panic!("{}: {e}", case.label()),
+        };
+        let theirs = case
+            .value
+            .as_ref()
+            .unwrap_or_else(|| panic!("rosbags: {:?}", case.error));
+        match decoder.decode(&case.bytes()) {
+            Ok(v) => {
+                let mut errs = Vec::new();
+                compare(&v, theirs, "", &mut errs);
+                failures.extend(errs.into_iter().map(|e| format!("{}: {e}", case.label())));
+            }
+            Err(e) => failures.push(format!("{}: {e}", case.label())),
+        }
+        *matched.entry(case.type_name.clone()).or_default() += 1;
+    }
+    assert!(
+        failures.is_empty(),
+        "{}",
+        failures[..failures.len().min(10)].join("\n")
+    );
+    for ty in [
+        "std_msgs/msg/String",
+        "test_msgs/msg/BasicTypes",
+        "test_msgs/msg/Empty",
+        "test_msgs/msg/Strings",
+        "test_msgs/BasicTypes",
+    ] {
+        assert!(
+            matched.get(ty).copied().unwrap_or(0) > 0,
+            "no {ty} decoded: {matched:?}"
+        );
+    }
+    assert!(
+        missing > 0,
+        "talker.db3's rcl_interfaces/msg/Log should be unknown"
+    );
+}

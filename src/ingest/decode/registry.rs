@@ -54,7 +54,18 @@ impl Registry {
             .map_err(Clone::clone)
     }
 
-    /// The shipped definitions.
+    /// Adds (or replaces) fallback definitions from ROS 2 `.msg` text, e.g. the `.msg` files
+    /// a user keeps for custom types that old `.db3` recordings do not carry. The caller reads
+    /// the files; `type_name` names the text's first block (`pkg/msg/Type`).
+    pub fn add_definition(&mut self, type_name: &str, text: &str) -> Result<(), DefinitionError> {
+        let dict = parse_msg(text, type_name, Flavor::Ros2)?;
+        for def in dict.iter() {
+            self.shipped.insert(def.clone());
+        }
+        Ok(())
+    }
+
+    /// The fallback definitions: shipped, plus any [`Registry::add_definition`] added.
     pub fn shipped(&self) -> &TypeDict {
         &self.shipped
     }
@@ -215,6 +226,28 @@ mod tests {
             .decoder_for(&channel("p/T", "ros1", "ros1msg", "std_msgs/Header h\n"))
             .expect_err("header not in schema");
         assert!(matches!(err, DefinitionError::UnknownType { .. }));
+    }
+
+    #[test]
+    fn added_definitions_serve_channels_without_a_schema() {
+        let mut r = Registry::new().expect("shipped");
+        let ch = channel("my_pkg/Custom", "cdr", "", "");
+        assert!(matches!(
+            r.decoder_for(&ch),
+            Err(DefinitionError::NoDefinition { .. })
+        ));
+        r.add_definition("my_pkg/msg/Custom", "std_msgs/Header header\nint16 x\n")
+            .expect("parses");
+        let d = r.decoder_for(&ch).expect("decoder");
+        // stamp 1 s 2 ns, frame_id "" (length 1: the NUL), one byte of padding, x.
+        let mut bytes = vec![0, 1, 0, 0, 1, 0, 0, 0, 2, 0, 0, 0, 1, 0, 0, 0, 0, 0];
+        bytes.extend((-5i16).to_le_bytes());
+        assert_eq!(
+            d.decode(&bytes).expect("decodes").path("x"),
+            Some(&Value::I16(-5))
+        );
+        let bad = r.add_definition("my_pkg/msg/Bad", "int32 a\nint32 a\n");
+        assert!(matches!(bad, Err(DefinitionError::Syntax { line: 2, .. })));
     }
 
     #[test]
