@@ -135,3 +135,74 @@ impl WireError {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_error_reads_as_one_line_with_its_values() {
+        let t = || "sensor_msgs/msg/Image".to_owned();
+        let cases = [
+            (
+                WireError::Truncated {
+                    offset: 40,
+                    needed: 4,
+                    len: 42,
+                }
+                .at(&t(), "step"),
+                "sensor_msgs/msg/Image: field `step` needs 4 bytes at offset 40, but the message ends at 42",
+            ),
+            (
+                WireError::LengthExceedsData {
+                    offset: 44,
+                    length: 921_600,
+                    remaining: 30,
+                }
+                .at(&t(), "data"),
+                "sensor_msgs/msg/Image: field `data` claims length 921600 at offset 44, more than the 30 bytes left",
+            ),
+            (
+                WireError::BoundExceeded {
+                    offset: 8,
+                    length: 5,
+                    bound: 4,
+                }
+                .at(&t(), "encoding"),
+                "sensor_msgs/msg/Image: field `encoding` has 5 elements at offset 8, over its bound of 4",
+            ),
+            (
+                DecodeError::MissingEncapsulation {
+                    type_name: t(),
+                    len: 2,
+                },
+                "sensor_msgs/msg/Image: a 2-byte message is shorter than the 4-byte CDR encapsulation header",
+            ),
+            (
+                DecodeError::UnsupportedEncapsulation {
+                    type_name: t(),
+                    kind: 7,
+                },
+                "sensor_msgs/msg/Image: CDR encapsulation kind 0x0007 is not supported (plain CDR, XCDR1, only)",
+            ),
+            (
+                DecodeError::TrailingBytes {
+                    type_name: t(),
+                    offset: 10,
+                    trailing: 2,
+                },
+                "sensor_msgs/msg/Image: 2 bytes left over after the message ended at offset 10",
+            ),
+        ];
+        for (err, text) in cases {
+            assert_eq!(err.to_string(), text);
+        }
+        let nested = WireError::Truncated {
+            offset: 1,
+            needed: 4,
+            len: 2,
+        }
+        .at("std_msgs/msg/Header", "frame_id");
+        assert_eq!(nested.prefixed("header.").field(), Some("header.frame_id"));
+    }
+}

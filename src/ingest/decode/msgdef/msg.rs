@@ -601,6 +601,11 @@ mod tests {
         assert_eq!(syntax_at("9bad x\n"), (1, 1));
         assert_eq!(syntax_at("string<5 s\n"), (1, 7));
         assert_eq!(syntax_at("int32 a 1 2\n"), (1, 9));
+        let err = parse_msg("int32 a\nint32[x] b\n", "p/T", Flavor::Ros2).expect_err("bad");
+        assert_eq!(
+            err.to_string(),
+            "definition of p/msg/T: line 2, column 7: array size `x` is not a number"
+        );
         let ros1 = parse_msg("int32 a 5\n", "p/T", Flavor::Ros1);
         assert!(matches!(
             ros1,
