@@ -55,11 +55,6 @@ impl<'a> Reader<'_, 'a> {
         self.ctx(r, field)
     }
 
-    fn f64(&mut self, field: &str) -> Result<f64, DecodeError> {
-        let r = self.c.f64();
-        self.ctx(r, field)
-    }
-
     fn u8(&mut self, field: &str) -> Result<u8, DecodeError> {
         let r = self.c.u8();
         self.ctx(r, field)
@@ -84,14 +79,17 @@ impl<'a> Reader<'_, 'a> {
             let r = self.c.seq_len(8, None);
             self.ctx(r, field)?
         };
-        (0..n).map(|_| self.f64(field)).collect()
+        // `n` is bounded by the bytes left (seq_len checked n * 8 against them).
+        let mut out = vec![0.0; n];
+        let r = self.c.f64s_into(&mut out);
+        self.ctx(r, field)?;
+        Ok(out)
     }
 
     fn f64_array<const N: usize>(&mut self, field: &str) -> Result<[f64; N], DecodeError> {
         let mut out = [0.0; N];
-        for v in &mut out {
-            *v = self.f64(field)?;
-        }
+        let r = self.c.f64s_into(&mut out);
+        self.ctx(r, field)?;
         Ok(out)
     }
 

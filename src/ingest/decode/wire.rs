@@ -150,6 +150,26 @@ impl<'a> Cursor<'a> {
 
     read_num!(u16: u16, i16: i16, u32: u32, i32: i32, u64: u64, i64: i64, f32: f32, f64: f64);
 
+    /// Fills `out` with consecutive `float64`s: one alignment, one bounds check.
+    pub(crate) fn f64s_into(&mut self, out: &mut [f64]) -> Result<(), WireError> {
+        if out.is_empty() {
+            return Ok(());
+        }
+        self.align(8)?;
+        let len = out.len().saturating_mul(8);
+        let big = self.big_endian;
+        for (v, b) in out.iter_mut().zip(self.take(len)?.chunks_exact(8)) {
+            let mut a = [0u8; 8];
+            a.copy_from_slice(b);
+            *v = if big {
+                f64::from_be_bytes(a)
+            } else {
+                f64::from_le_bytes(a)
+            };
+        }
+        Ok(())
+    }
+
     pub(crate) fn u8(&mut self) -> Result<u8, WireError> {
         Ok(self.take(1)?[0])
     }
