@@ -2,12 +2,24 @@
 //!
 //! Stages (see `../shared/DESIGN.md`): [`model`] holds the domain types every stage shares;
 //! [`plan`] turns a target structure into a physically executable assembly order by
-//! Assembly-by-Disassembly.
+//! Assembly-by-Disassembly; [`ingest`] reads recordings (MCAP, ROS 2 and ROS 1 bags) and
+//! decodes their messages; [`robot`] holds the arms' kinematics and the grippers.
 //!
+//! ```
+//! use duplo_batch::model::{Catalog, TargetSpec};
+//! use duplo_batch::plan::{plan, PlanConfig};
+//!
+//! let spec = TargetSpec::from_yaml(duplo_batch::REFERENCE_7_YAML, Catalog::embedded()).unwrap();
+//! let report = plan(&spec, &PlanConfig::default());
+//! assert!(report.is_feasible());
+//! assert_eq!(report.units, 1); // its three plate-layer bricks need one two-brick unit
+//! println!("{}", report.to_text());
+//! ```
 
 pub mod ingest;
 pub mod model;
 pub mod plan;
+pub mod robot;
 
 /// The reference 7-brick structure (`datasets/structures/reference-7.yaml`), the embedded
 /// default of the main command.

@@ -13,10 +13,12 @@
 //! 4. Press stability: the press point (footprint centre) lies inside or on the convex hull of
 //!    the plate-layer footprints of what is already built.
 //! 5. Subassemblies: where no single brick works, a stud-connected unit of at most `max_unit`
-//!    bricks, planned on its own and pressed on as one step, carried by its top brick.
+//!    bricks, carried by one of its bricks g and pressed on as one step; it is planned on its
+//!    own lowest layer, brick by brick (no unit inside a unit), and built on the pick plate.
 //! 6. Backtracking; with nothing left to try, the structure is infeasible.
 
 mod bitset;
+pub mod generate;
 pub mod geometry;
 mod problem;
 pub mod report;
@@ -137,6 +139,17 @@ pub struct Step {
     pub grasp: Grasp,
     /// Press point (the grasped brick's footprint centre) in half-cell units.
     pub press_point_doubled: [i64; 2],
+}
+
+impl Step {
+    /// The bricks this step puts in place: the brick, or the unit's bricks in build order.
+    pub fn placed(&self) -> &[usize] {
+        if self.subassembly.is_empty() {
+            std::slice::from_ref(&self.brick)
+        } else {
+            &self.subassembly
+        }
+    }
 }
 
 /// A brick that could not be taken at some point, and why.
@@ -268,11 +281,10 @@ fn path_rejections(search: &mut Search<'_>, problem: &Problem, moves: &[Move]) -
             Move::Unit { .. } => problem.order.len(),
         };
         for &b in &problem.order[..limit] {
-            if !s.present().contains(b) {
+            if !s.present().contains(b) || s.is_covered(b) {
                 continue;
             }
             let (rule, by) = match s.blocked(b) {
-                Some(blocked) if blocked.rule == Rule::Covered => continue,
                 Some(blocked) => (blocked.rule, blocked.by),
                 None => (Rule::DeadEnd, Vec::new()),
             };
