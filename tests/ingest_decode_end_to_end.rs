@@ -85,3 +85,25 @@ fn every_message_of_the_external_recordings_decodes() {
         }
     }
 }
+
+/// webviz's bag whose led_array_msgs/Status connection has an empty definition: the reader
+/// reports no schema for it and nothing is shipped for that type, so each of its messages is
+/// a `NoDefinition` error naming the type — never a wrong value, never a panic.
+#[test]
+fn an_empty_ros1_definition_makes_its_messages_errors() {
+    let (total, decoded, errors) = decode_all(
+        "webviz-fixtures/packages/webviz-core/public/fixtures/bag-with-empty-message-definition.bag",
+    );
+    assert!(total > 0);
+    assert_eq!(decoded + errors.len(), total);
+    assert!(
+        !errors.is_empty(),
+        "the empty definition decoded everything"
+    );
+    for e in &errors {
+        assert!(
+            e.contains("no definition for led_array_msgs/msg/Status"),
+            "{e}"
+        );
+    }
+}
