@@ -74,14 +74,6 @@ pub enum IngestError {
         row: i64,
         reason: String,
     },
-    /// A message names a channel (connection, topic id) that was never defined.
-    #[error("{}: at byte {offset}: message on unknown {what} {id}", path.display())]
-    UnknownChannel {
-        path: PathBuf,
-        offset: u64,
-        what: &'static str,
-        id: u64,
-    },
 }
 
 impl IngestError {
