@@ -3,7 +3,8 @@
 //! Stages (see `../shared/DESIGN.md`): [`model`] holds the domain types every stage shares;
 //! [`plan`] turns a target structure into a physically executable assembly order by
 //! Assembly-by-Disassembly; [`ingest`] reads recordings (MCAP, ROS 2 and ROS 1 bags) and
-//! decodes their messages; [`robot`] holds the arms' kinematics and the grippers.
+//! decodes their messages; [`robot`] holds the arms' kinematics and the grippers; [`output`]
+//! writes Arrow/Parquet tables (`export`: one per topic of a recording).
 //!
 //! ```
 //! use duplo_batch::model::{Catalog, TargetSpec};
@@ -18,6 +19,7 @@
 
 pub mod ingest;
 pub mod model;
+pub mod output;
 pub mod plan;
 pub mod robot;
 
