@@ -10,6 +10,7 @@ use clap::ValueEnum;
 use clap::{Parser, Subcommand};
 use duplo_batch::ingest::{self, IngestError, OpenOptions, report::InspectReport};
 use duplo_batch::model::{Catalog, CatalogError, SpecError, TargetSpec};
+use duplo_batch::output::{self, ExportOptions, OutputError};
 use duplo_batch::plan::{self, GraspMode, PlanConfig, PlanReport, Stability};
 
 #[derive(Parser)]
@@ -45,11 +46,35 @@ enum Command {
         #[arg(long)]
         strict: bool,
     },
+    /// Write every topic of a recording (or the chosen ones) to its own Parquet file: log and
+    /// publish time, run id, then the message's fields (the contract in README.md, `export`).
+    Export(ExportArgs),
     /// Plan an assembly order for a target spec (or every spec in a folder).
     Plan(PlanArgs),
     /// Write target specs: random ones in the character of a benchmark tier, or one large
     /// structure of a family.
     Structures(StructuresArgs),
+}
+
+#[derive(clap::Args)]
+struct ExportArgs {
+    /// The recording: an .mcap file, a ROS 2 bag directory or .db3 file, a ROS 1 .bag.
+    log: PathBuf,
+    /// Output folder (created if missing); one TOPIC.parquet per topic.
+    #[arg(short, long)]
+    output: PathBuf,
+    /// Only this topic (repeatable); default: every topic.
+    #[arg(long = "topic", value_name = "TOPIC")]
+    topics: Vec<String>,
+    /// First log time exported, integer nanoseconds since the Unix epoch (inclusive).
+    #[arg(long, value_name = "NS", allow_negative_numbers = true)]
+    start: Option<i64>,
+    /// Last log time exported, integer nanoseconds since the Unix epoch (inclusive).
+    #[arg(long, value_name = "NS", allow_negative_numbers = true)]
+    end: Option<i64>,
+    /// Fail on a damaged chunk instead of skipping it with a warning.
+    #[arg(long)]
+    strict: bool,
 }
 
 #[derive(clap::Args)]
@@ -190,9 +215,13 @@ impl<E: Into<anyhow::Error>> From<E> for Failure {
 
 /// Bad input is 2; everything unforeseen is 1.
 fn exit_code(error: &anyhow::Error) -> u8 {
-    let bad_input = error
-        .chain()
-        .any(|e| e.is::<CatalogError>() || e.is::<SpecError>() || e.is::<IngestError>());
+    let bad_input = error.chain().any(|e| {
+        e.is::<CatalogError>()
+            || e.is::<SpecError>()
+            || e.is::<IngestError>()
+            || e.downcast_ref::<OutputError>()
+                .is_some_and(OutputError::is_bad_input)
+    });
     if bad_input { 2 } else { 1 }
 }
 
@@ -212,6 +241,7 @@ fn run(cli: Cli) -> Result<ExitCode, Failure> {
     match cli.command {
         Command::Catalog => cmd_catalog(&catalog),
         Command::Inspect { log, json, strict } => cmd_inspect(&log, json, strict),
+        Command::Export(args) => cmd_export(&args),
         Command::Plan(args) => cmd_plan(&args, &catalog),
         Command::Structures(args) => cmd_structures(&args, &catalog),
     }
@@ -262,6 +292,56 @@ fn cmd_inspect(log: &std::path::Path, json: bool, strict: bool) -> Result<ExitCo
     } else {
         say!("{}", report.to_text());
     }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn cmd_export(args: &ExportArgs) -> Result<ExitCode, Failure> {
+    let recording = ingest::open(
+        &args.log,
+        &OpenOptions {
+            strict: args.strict,
+        },
+    )?;
+    let options = ExportOptions {
+        topics: args.topics.clone(),
+        start_ns: args.start,
+        end_ns: args.end,
+        ..ExportOptions::default()
+    };
+    let report = output::export(&recording, &args.output, &options)?;
+    for warning in &report.warnings {
+        eprintln!("warning: {warning}");
+    }
+    for t in &report.topics {
+        match &t.file {
+            Some(file) if t.failed > 0 => sayln!(
+                "{}: {} rows, {} messages not decoded -> {}",
+                t.topic,
+                t.rows,
+                t.failed,
+                file.display()
+            ),
+            Some(file) => sayln!("{}: {} rows -> {}", t.topic, t.rows, file.display()),
+            None => sayln!("{}: skipped", t.topic),
+        }
+    }
+    let written = report.topics.iter().filter(|t| t.file.is_some()).count();
+    if written == 0 && !report.topics.is_empty() {
+        return Err(Failure {
+            code: 2,
+            error: anyhow::anyhow!(
+                "{}: none of its {} topics could be exported (see the warnings)",
+                args.log.display(),
+                report.topics.len()
+            ),
+        });
+    }
+    sayln!(
+        "run {}: {written} of {} topics written to {}",
+        report.run_id,
+        report.topics.len(),
+        args.output.display()
+    );
     Ok(ExitCode::SUCCESS)
 }
 
