@@ -180,9 +180,12 @@ fn channel_schema(ch: &Channel) -> ChannelSchema<'_> {
     }
 }
 
+/// `first message at log time T ns`, or `no messages`.
 fn first_time(ch: &Channel) -> String {
-    ch.first_log_time_ns
-        .map_or_else(|| "none: no messages".into(), |t| format!("{t} ns"))
+    ch.first_log_time_ns.map_or_else(
+        || "no messages".into(),
+        |t| format!("first message at log time {t} ns"),
+    )
 }
 
 impl Export<'_> {
@@ -236,7 +239,7 @@ impl Export<'_> {
             Ok(d) => d,
             Err(e) => {
                 let why = format!(
-                    "channel of {} (first message at log time {}) cannot be decoded: {e}; skipped",
+                    "channel of {} ({}) cannot be decoded: {e}; skipped",
                     ch.message_type,
                     first_time(ch)
                 );

@@ -43,13 +43,14 @@ pub struct BatchLimits {
 }
 
 impl Default for BatchLimits {
-    /// 4096 rows or 32 MiB a batch, 65536 rows or 128 MiB a row group.
+    /// 4096 rows or 16 MiB a batch, 65536 rows or 64 MiB a row group: an image topic holds
+    /// at most about 16 MiB of messages and one row group of encoded pages at a time.
     fn default() -> Self {
         BatchLimits {
             max_rows: 4096,
-            max_bytes: 32 << 20,
+            max_bytes: 16 << 20,
             row_group_rows: 65536,
-            row_group_bytes: 128 << 20,
+            row_group_bytes: 64 << 20,
         }
     }
 }
