@@ -955,3 +955,124 @@ fn pyarrow_reads_our_tables_and_they_equal_what_rosbags_decodes() {
     }
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 }
+
+// ---- damage: what was readable is kept; strict leaves nothing behind ----
+
+#[test]
+fn a_truncated_recording_exports_every_complete_message_and_strict_leaves_no_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let good = image_mcap(dir.path(), 60);
+    let bytes = std::fs::read(&good).unwrap();
+    let cut = dir.path().join("cut.mcap");
+    std::fs::write(&cut, &bytes[..bytes.len() / 2]).unwrap();
+
+    let out = dir.path().join("out");
+    let report = export_to(&cut, &out, &ExportOptions::default());
+    assert!(!report.warnings.is_empty(), "the damage is a warning");
+    assert!(
+        report.warnings.iter().any(|w| w.contains("cut.mcap")),
+        "{:?}",
+        report.warnings
+    );
+    let rows = report.topics[0].rows;
+    assert!((10..60).contains(&rows), "{rows}");
+    let table = Table::read(&out.join("camera.color.image_raw.parquet")).unwrap();
+    let data = table.column("data").as_binary::<i32>();
+    for i in 0..rows as usize {
+        assert_eq!(data.value(i), &pixels(i as u32)[..], "frame {i}");
+    }
+
+    // A flipped byte inside a later chunk: a CRC mismatch, an error with `strict`, after the
+    // table was started. The half-written file is removed.
+    let mut flipped = bytes.clone();
+    let at = bytes.len() * 3 / 4;
+    flipped[at] ^= 0xff;
+    let bad = dir.path().join("flipped.mcap");
+    std::fs::write(&bad, &flipped).unwrap();
+    let lenient = export_to(&bad, &dir.path().join("lenient"), &ExportOptions::default());
+    assert!(
+        lenient.warnings.iter().any(|w| w.contains("CRC")),
+        "{:?}",
+        lenient.warnings
+    );
+    assert!(lenient.topics[0].rows < 60 && lenient.topics[0].rows > 0);
+    let strict_out = dir.path().join("strict");
+    let rec = ingest::open(&bad, &OpenOptions { strict: true }).expect("the head is readable");
+    let err = export(&rec, &strict_out, &ExportOptions::default()).expect_err("strict");
+    assert!(err.is_bad_input(), "{err}");
+    assert!(
+        err.to_string().contains("flipped.mcap") && err.to_string().contains("CRC"),
+        "{err}"
+    );
+    let left: Vec<_> = std::fs::read_dir(&strict_out).unwrap().collect();
+    assert!(left.is_empty(), "no .parquet and no .tmp left: {left:?}");
+}
+
+// ---- no panics: whatever the decoder accepts, the builders take ----
+
+#[test]
+fn every_mutation_the_decoder_accepts_fits_the_columns_of_its_type() {
+    use duplo_batch::ingest::decode::{ChannelSchema, Registry};
+    use duplo_batch::output::MessageColumns;
+    use duplo_batch::output::schema::message_fields;
+
+    let log = external("rosbags-rs-all-types/tests/test_bags/test_bag_mcap");
+    let rec = ingest::open(&log, &OpenOptions::default()).unwrap();
+    let registry = Registry::shared().unwrap();
+    let (mut accepted, mut rejected) = (0, 0);
+    let mut rng = 0x2545_f491_4f6c_dd1du64;
+    let mut next = move || {
+        rng ^= rng << 13;
+        rng ^= rng >> 7;
+        rng ^= rng << 17;
+        rng
+    };
+    for m in rec.messages(&ReadFilter::all()) {
+        let m = m.unwrap();
+        let ch = &rec.channels()[m.channel];
+        let schema = ch.schema.as_ref().unwrap();
+        let decoder = registry
+            .decoder_for(&ChannelSchema {
+                type_name: &ch.message_type,
+                message_encoding: &ch.message_encoding,
+                schema_encoding: &schema.encoding,
+                schema: &schema.data,
+            })
+            .unwrap();
+        let mut columns = MessageColumns::new(decoder.layout(), 4);
+        for k in 0..40 {
+            let mut data = m.data.clone();
+            match k % 3 {
+                0 => data.truncate(next() as usize % (data.len() + 1)),
+                1 => {
+                    let at = 4 + next() as usize % (data.len() - 4).max(1);
+                    if let Some(b) = data.get_mut(at) {
+                        *b = next() as u8;
+                    }
+                }
+                _ => data.extend((0..next() % 9).map(|_| next() as u8)),
+            }
+            match decoder.decode(&data) {
+                Ok(value) => {
+                    columns
+                        .append(&value)
+                        .unwrap_or_else(|e| panic!("{}: {e:?}", ch.topic));
+                    accepted += 1;
+                }
+                Err(_) => rejected += 1,
+            }
+        }
+        let arrays = columns
+            .finish()
+            .unwrap_or_else(|e| panic!("{}: {e:?}", ch.topic));
+        let fields = message_fields(decoder.layout());
+        assert_eq!(arrays.len(), fields.len(), "{}", ch.topic);
+        for (a, f) in arrays.iter().zip(fields.iter()) {
+            assert_eq!(a.data_type(), f.data_type(), "{}.{}", ch.topic, f.name());
+        }
+    }
+    assert!(
+        accepted > 500 && rejected > 500,
+        "{accepted} accepted, {rejected} rejected"
+    );
+}
