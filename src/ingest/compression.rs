@@ -48,6 +48,24 @@ fn read_bounded(
     Ok(out)
 }
 
+/// zstd in one call, straight into a buffer of exactly the claimed size, when that size is what
+/// the streaming path would allocate up front anyway ([`initial_capacity`]): no copy out of the
+/// stream's window, no zeroing of the buffer. `None` when the claimed size is larger than that
+/// or the frames do not decode to exactly `claimed` bytes; the bounded streaming path then runs
+/// and words the error.
+fn zstd_one_shot(data: &[u8], claimed: u64) -> Option<Vec<u8>> {
+    let capacity = initial_capacity(data.len(), claimed);
+    if capacity as u64 != claimed {
+        return None;
+    }
+    let mut out = Vec::with_capacity(capacity);
+    let mut decompressor = zstd::bulk::Decompressor::new().ok()?;
+    match decompressor.decompress_to_buffer(data, &mut out) {
+        Ok(n) if n as u64 == claimed => Some(out),
+        _ => None,
+    }
+}
+
 /// Decompresses `data` written with `compression` (`zstd`, `lz4` frame, `bz2`) to exactly
 /// `claimed` bytes.
 pub(crate) fn decompress(
@@ -57,6 +75,9 @@ pub(crate) fn decompress(
 ) -> Result<Vec<u8>, DecompressError> {
     match compression {
         "zstd" => {
+            if let Some(out) = zstd_one_shot(data, claimed) {
+                return Ok(out);
+            }
             let decoder = zstd::stream::read::Decoder::with_buffer(data)
                 .map_err(|e| DecompressError::Failed(e.to_string()))?;
             read_bounded(decoder, data.len(), claimed)
@@ -95,6 +116,30 @@ mod tests {
         bz.write_all(&plain).unwrap();
         let bz = bz.finish().unwrap();
         assert_eq!(decompress("bz2", &bz, plain.len() as u64).unwrap(), plain);
+    }
+
+    #[test]
+    fn zstd_one_shot_handles_concatenated_frames_and_refuses_wrong_sizes() {
+        // Noise barely compresses, so the claimed size is within what the one-shot path takes.
+        let mut x = 1u32;
+        let mut noise = |n: usize| -> Vec<u8> {
+            (0..n)
+                .map(|_| {
+                    x = x.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+                    (x >> 24) as u8
+                })
+                .collect()
+        };
+        let (a, b) = (noise(5000), noise(3000));
+        let mut both = zstd_of(&a);
+        both.extend(zstd_of(&b));
+        let whole = [a, b].concat();
+        let n = whole.len() as u64;
+        assert_eq!(zstd_one_shot(&both, n).as_deref(), Some(&whole[..]));
+        assert_eq!(decompress("zstd", &both, n).unwrap(), whole);
+        assert_eq!(zstd_one_shot(&both, n - 1), None);
+        assert_eq!(zstd_one_shot(&both, n + 1), None);
+        assert_eq!(zstd_one_shot(&both[..both.len() - 3], n), None);
     }
 
     #[test]
