@@ -62,6 +62,10 @@ for f in "$zstd" "$none"; do
   best_of 3 "ours (dynamic)" "$f" "$ours" "$f" --dynamic
   best_of 3 "ours (/joint_states only, typed)" "$f" "$ours" "$f" --topic /joint_states
 done
+# Not for the verdicts: how much of ours is glibc malloc giving each ~1 MB image buffer back to
+# the kernel and faulting it in again (a larger trim threshold keeps freed pages).
+best_of 3 "ours (typed), MALLOC_TRIM_THRESHOLD_=256MiB" "$none" \
+  env MALLOC_TRIM_THRESHOLD_=268435456 MALLOC_MMAP_THRESHOLD_=33554432 "$ours" "$none"
 echo "== rosbags (one run)"
 best_of 1 rosbags "$zstd" "$py" benches/peers/read_rosbags.py "$zstd"
 echo "== mcap + mcap-ros2-support (one run)"
