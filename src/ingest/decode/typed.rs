@@ -84,6 +84,9 @@ impl<'a> Reader<'_, 'a> {
             let r = self.c.seq_len(8, None);
             self.ctx(r, field)?
         };
+        if let Some(values) = self.c.f64s(n) {
+            return Ok(values);
+        }
         (0..n).map(|_| self.f64(field)).collect()
     }
 

@@ -154,6 +154,37 @@ impl<'a> Cursor<'a> {
         Ok(self.take(1)?[0])
     }
 
+    /// `n` consecutive `float64`s (the first one aligned), read in one go; `None`, without
+    /// moving, when they do not all fit in what is left (element-wise reads then name the
+    /// place).
+    pub(crate) fn f64s(&mut self, n: usize) -> Option<Vec<f64>> {
+        if n == 0 {
+            return Some(Vec::new());
+        }
+        let pad = match self.format {
+            WireFormat::Ros1 => 0,
+            WireFormat::Cdr => (8 - (self.pos - self.origin) % 8) % 8,
+        };
+        let start = self.pos.checked_add(pad)?;
+        let end = start.checked_add(n.checked_mul(8)?)?;
+        let bytes = self.buf.get(start..end)?;
+        self.pos = end;
+        let big_endian = self.big_endian;
+        Some(
+            bytes
+                .chunks_exact(8)
+                .map(|b| {
+                    let b: [u8; 8] = b.try_into().expect("chunks of 8");
+                    if big_endian {
+                        f64::from_be_bytes(b)
+                    } else {
+                        f64::from_le_bytes(b)
+                    }
+                })
+                .collect(),
+        )
+    }
+
     /// One primitive value.
     pub(crate) fn prim(&mut self, p: Primitive) -> Result<Value, WireError> {
         Ok(match p {
@@ -294,6 +325,35 @@ mod tests {
             Cursor::cdr(&[0, 1], "t"),
             Err(DecodeError::MissingEncapsulation { len: 2, .. })
         ));
+    }
+
+    #[test]
+    fn f64s_read_what_element_wise_reads_read_or_nothing() {
+        // A u32, padding to 8 (counted after the encapsulation header), two float64.
+        let mut bytes = vec![0, 1, 0, 0, 9, 9, 9, 9, 0, 0, 0, 0];
+        bytes.extend(1.5f64.to_le_bytes());
+        bytes.extend((-2.0f64).to_le_bytes());
+        let mut c = Cursor::cdr(&bytes, "t").expect("header");
+        c.u32().expect("u32");
+        let mut d = c.clone();
+        assert_eq!(c.f64s(2), Some(vec![1.5, -2.0]));
+        assert_eq!((d.f64(), d.f64()), (Ok(1.5), Ok(-2.0)));
+        assert_eq!(c.offset(), d.offset());
+        let mut c = Cursor::cdr(&bytes[..bytes.len() - 1], "t").expect("header");
+        c.u32().expect("u32");
+        let at = c.offset();
+        assert_eq!(c.f64s(2), None);
+        assert_eq!(c.offset(), at);
+        let mut be = vec![0, 0, 0, 0];
+        be.extend(0.25f64.to_be_bytes());
+        let mut c = Cursor::cdr(&be, "t").expect("header");
+        assert_eq!(c.f64s(1), Some(vec![0.25]));
+        let mut ros1 = vec![9, 9, 9, 9];
+        ros1.extend(1.5f64.to_le_bytes());
+        ros1.extend((-2.0f64).to_le_bytes());
+        let mut c = Cursor::ros1(&ros1);
+        c.u32().expect("u32");
+        assert_eq!(c.f64s(2), Some(vec![1.5, -2.0]));
     }
 
     #[test]
