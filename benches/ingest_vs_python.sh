@@ -66,16 +66,22 @@ done
 # the kernel and faulting it in again (a larger trim threshold keeps freed pages).
 best_of 3 "ours (typed), MALLOC_TRIM_THRESHOLD_=256MiB" "$none" \
   env MALLOC_TRIM_THRESHOLD_=268435456 MALLOC_MMAP_THRESHOLD_=33554432 "$ours" "$none"
+echo "== zstd decompression alone (libzstd through Python zstandard, best of 3)"
+floor=$(for _ in 1 2 3; do "$py" benches/peers/zstd_floor.py "$zstd"; done | "$py" -c '
+import json, sys
+print(json.dumps(min((json.loads(l) for l in sys.stdin), key=lambda r: r["cpu_s"])))')
+echo "$floor"
 echo "== rosbags (one run)"
 best_of 1 rosbags "$zstd" "$py" benches/peers/read_rosbags.py "$zstd"
 echo "== mcap + mcap-ros2-support (one run)"
 best_of 1 "mcap python" "$zstd" "$py" benches/peers/read_mcap.py "$zstd"
 uptime
 
-"$py" - "$results" <<'PY'
+"$py" - "$results" "$floor" <<'PY'
 import json, sys
 
 runs = [json.loads(l) for l in open(sys.argv[1])]
+floor = json.loads(sys.argv[2])
 by = {(r["file"], r["label"]): r for r in runs}
 print()
 print("seconds: open + read + decode, measured inside each reader (cat: process wall time); "
@@ -109,4 +115,9 @@ for name, slow, typed, dyn, want in rows:
     c = ratio(slow, typed, "cpu_s")
     d = ratio(slow, dyn, "seconds")
     print(f"| {name} | {w:.2f}x | {c:.2f}x | {d:.2f}x | {'met' if w >= want else 'NOT met'} |")
+print()
+print(f"zstd decompression alone of the {floor['chunks']} chunks takes {floor['cpu_s']:.2f} CPU s on one "
+      "thread, so a one-thread reader doing nothing else is at most "
+      f"{by[(Z, 'rosbags')]['cpu_s'] / floor['cpu_s']:.1f}x rosbags and "
+      f"{by[(Z, 'mcap python')]['cpu_s'] / floor['cpu_s']:.1f}x mcap Python in CPU time")
 PY
