@@ -30,8 +30,8 @@ use mcap::sans_io::{SummaryReadEvent, SummaryReader, SummaryReaderOptions};
 use super::compression::{DecompressError, decompress};
 use super::error::{IngestError, Warnings};
 use super::recording::{
-    Attachment, Channel, ChunkSpan, MetadataRecord, RawMessage, ReadFilter, Schema, Segment,
-    SegmentIter, time_ns,
+    Attachment, Channel, ChannelTally, ChunkSpan, MetadataRecord, RawMessage, ReadFilter, Schema,
+    Segment, SegmentIter, time_ns,
 };
 
 /// The 8 bytes that open (and close) every MCAP file.
@@ -477,15 +477,12 @@ fn schema_from(header: &mcap::records::SchemaHeader, data: &[u8]) -> Schema {
 struct Defs {
     schemas: BTreeMap<u16, Schema>,
     channels: BTreeMap<u16, mcap::records::Channel>,
-    stats: BTreeMap<u16, (u64, i64, i64)>,
+    stats: BTreeMap<u16, ChannelTally>,
 }
 
 impl Defs {
     fn count(&mut self, channel_id: u16, t: i64) {
-        let e = self.stats.entry(channel_id).or_insert((0, t, t));
-        e.0 += 1;
-        e.1 = e.1.min(t);
-        e.2 = e.2.max(t);
+        ChannelTally::add(&mut self.stats, channel_id, t);
     }
 
     fn resolve(self, path: &Path, warnings: &mut Warnings) -> (Vec<Channel>, BTreeMap<u16, usize>) {
@@ -504,10 +501,8 @@ impl Defs {
                 });
             }
             let mut ch = channel_from(out.len(), c, schema);
-            if let Some(&(n, first, last)) = self.stats.get(id) {
-                ch.message_count = n;
-                ch.first_log_time_ns = Some(first);
-                ch.last_log_time_ns = Some(last);
+            if let Some(tally) = self.stats.get(id) {
+                tally.apply_to(&mut ch);
             }
             index.insert(*id, out.len());
             out.push(ch);

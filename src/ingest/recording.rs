@@ -75,6 +75,36 @@ pub struct Channel {
     pub last_log_time_ns: Option<i64>,
 }
 
+/// Messages seen on one channel while scanning a file: how many, and the first and last log
+/// time. Every container reader keeps one per channel and applies it to the channel.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) struct ChannelTally {
+    count: u64,
+    first_ns: i64,
+    last_ns: i64,
+}
+
+impl ChannelTally {
+    /// Count one message at `log_time_ns` under `key`.
+    pub(crate) fn add<K: Ord>(tallies: &mut BTreeMap<K, ChannelTally>, key: K, log_time_ns: i64) {
+        let t = tallies.entry(key).or_insert(ChannelTally {
+            count: 0,
+            first_ns: log_time_ns,
+            last_ns: log_time_ns,
+        });
+        t.count += 1;
+        t.first_ns = t.first_ns.min(log_time_ns);
+        t.last_ns = t.last_ns.max(log_time_ns);
+    }
+
+    /// Set the channel's count and time range from this tally.
+    pub(crate) fn apply_to(&self, channel: &mut Channel) {
+        channel.message_count = self.count;
+        channel.first_log_time_ns = Some(self.first_ns);
+        channel.last_log_time_ns = Some(self.last_ns);
+    }
+}
+
 /// A file stored inside a recording (MCAP attachment).
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Attachment {

@@ -18,7 +18,9 @@ use std::rc::Rc;
 
 use super::compression::{DecompressError, decompress};
 use super::error::{IngestError, Warning, Warnings};
-use super::recording::{Channel, ChunkSpan, RawMessage, ReadFilter, Schema, Segment, SegmentIter};
+use super::recording::{
+    Channel, ChannelTally, ChunkSpan, RawMessage, ReadFilter, Schema, Segment, SegmentIter,
+};
 
 /// The first line of every ROS 1 bag of format 2.0.
 pub const MAGIC: &[u8] = b"#ROSBAG V2.0\n";
@@ -228,15 +230,12 @@ pub(crate) struct Rosbag1Source {
 #[derive(Default)]
 struct Conns {
     channels: BTreeMap<u32, Channel>,
-    stats: BTreeMap<u32, (u64, i64, i64)>,
+    stats: BTreeMap<u32, ChannelTally>,
 }
 
 impl Conns {
     fn count(&mut self, conn: u32, t: i64) {
-        let e = self.stats.entry(conn).or_insert((0, t, t));
-        e.0 += 1;
-        e.1 = e.1.min(t);
-        e.2 = e.2.max(t);
+        ChannelTally::add(&mut self.stats, conn, t);
     }
 
     fn resolve(self, path: &Path, warnings: &mut Warnings) -> (Vec<Channel>, BTreeMap<u32, usize>) {
@@ -244,10 +243,8 @@ impl Conns {
         let mut index = BTreeMap::new();
         for (conn, mut ch) in self.channels {
             ch.index = out.len();
-            if let Some(&(n, first, last)) = self.stats.get(&conn) {
-                ch.message_count = n;
-                ch.first_log_time_ns = Some(first);
-                ch.last_log_time_ns = Some(last);
+            if let Some(tally) = self.stats.get(&conn) {
+                tally.apply_to(&mut ch);
             }
             index.insert(conn, out.len());
             out.push(ch);
