@@ -31,7 +31,7 @@ use super::compression::{DecompressError, decompress};
 use super::error::{IngestError, Warnings};
 use super::recording::{
     Attachment, Channel, ChannelTally, ChunkSpan, MetadataRecord, RawMessage, ReadFilter, Schema,
-    Segment, SegmentIter, time_ns,
+    Segment, SegmentIter, map_file, time_ns,
 };
 
 /// The 8 bytes that open (and close) every MCAP file.
@@ -866,10 +866,7 @@ impl McapSource {
         path: &Path,
         strict: bool,
     ) -> Result<(McapSource, McapContents), IngestError> {
-        let file = std::fs::File::open(path).map_err(|e| IngestError::io(path, e))?;
-        // SAFETY: the map is read-only; a file changed underneath while mapped shows up as
-        // damage (bounds are checked on every access), not as undefined reads past the map.
-        let map = unsafe { memmap2::Mmap::map(&file) }.map_err(|e| IngestError::io(path, e))?;
+        let map = map_file(path)?;
         let buf: &[u8] = &map;
         if buf.len() < MAGIC.len() || &buf[..MAGIC.len()] != MAGIC {
             return Err(IngestError::corrupt(path, 0, "not an MCAP file: bad magic"));

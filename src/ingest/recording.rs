@@ -75,6 +75,17 @@ pub struct Channel {
     pub last_log_time_ns: Option<i64>,
 }
 
+/// Map a recording file read-only. The one `unsafe` of the container readers.
+pub(crate) fn map_file(
+    path: &std::path::Path,
+) -> Result<memmap2::Mmap, crate::ingest::IngestError> {
+    use crate::ingest::IngestError;
+    let file = std::fs::File::open(path).map_err(|e| IngestError::io(path, e))?;
+    // SAFETY: the map is read-only and every access is bounds-checked, so a file changed
+    // underneath while mapped reads as damage, not as undefined reads past the map.
+    unsafe { memmap2::Mmap::map(&file) }.map_err(|e| IngestError::io(path, e))
+}
+
 /// Messages seen on one channel while scanning a file: how many, and the first and last log
 /// time. Every container reader keeps one per channel and applies it to the channel.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

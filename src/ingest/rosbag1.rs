@@ -20,6 +20,7 @@ use super::compression::{DecompressError, decompress};
 use super::error::{IngestError, Warning, Warnings};
 use super::recording::{
     Channel, ChannelTally, ChunkSpan, RawMessage, ReadFilter, Schema, Segment, SegmentIter,
+    map_file,
 };
 
 /// The first line of every ROS 1 bag of format 2.0.
@@ -531,10 +532,7 @@ impl Rosbag1Source {
         path: &Path,
         strict: bool,
     ) -> Result<(Rosbag1Source, Rosbag1Contents), IngestError> {
-        let file = std::fs::File::open(path).map_err(|e| IngestError::io(path, e))?;
-        // SAFETY: read-only map; every access is bounds-checked, so a file changed while mapped
-        // reads as damage.
-        let map = unsafe { memmap2::Mmap::map(&file) }.map_err(|e| IngestError::io(path, e))?;
+        let map = map_file(path)?;
         let b: &[u8] = &map;
         if !b.starts_with(MAGIC) {
             return Err(IngestError::corrupt(path, 0, "not a ROS 1 bag: bad magic"));
