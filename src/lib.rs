@@ -22,6 +22,7 @@ pub mod model;
 pub mod output;
 pub mod plan;
 pub mod robot;
+pub mod synth;
 
 /// The reference 7-brick structure (`datasets/structures/reference-7.yaml`), the embedded
 /// default of the main command.
