@@ -1,0 +1,315 @@
+//! The z-buffer rasteriser.
+//!
+//! This module owns [`Framebuffer`] (colour, optical-z depth in metres — what a RealSense
+//! reports, z, not ray length — and the cosine of the incidence angle the depth noise needs)
+//! and [`draw_triangles`]: back-face culling by the face normal, clipping against the near
+//! plane [`NEAR_M`], projection, a bounding-rectangle scan with incremental edge functions and
+//! perspective-correct depth (1/z is affine in screen space, so planar faces get exact z).
+//! Pixels are sampled at their centres, which sit at integer coordinates (OpenCV convention).
+//! Shading is flat Lambert with one fixed directional light plus ambient; shiny materials get a
+//! per-pixel Blinn-Phong highlight when specular rendering is on.
+
+use nalgebra::Vector3;
+
+use super::mesh::Triangle;
+
+/// Near clipping plane (m, optical z). Nearer than any camera can measure.
+pub const NEAR_M: f32 = 0.01;
+/// Ambient share of the shading.
+pub const AMBIENT: f32 = 0.35;
+/// Diffuse share of the shading.
+pub const DIFFUSE: f32 = 0.65;
+/// Strength of the Blinn-Phong highlight (fraction of full white).
+pub const SPECULAR: f32 = 0.45;
+/// Light direction in the base frame (towards the light): from above, a little from +x.
+pub const LIGHT_IN_BASE: [f64; 3] = [0.35, 0.15, 1.0];
+
+/// Colour, depth and incidence per pixel, row-major.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Framebuffer {
+    pub width: usize,
+    pub height: usize,
+    pub rgb: Vec<u8>,
+    /// Optical z (m); `f32::INFINITY` where nothing was drawn.
+    pub depth_m: Vec<f32>,
+    /// |cos| of the angle between the surface normal and the viewing ray (1 = head-on).
+    pub cos_incidence: Vec<f32>,
+}
+
+impl Framebuffer {
+    /// An empty buffer showing `background` with no depth.
+    pub fn new(width: usize, height: usize, background: [u8; 3]) -> Self {
+        let n = width * height;
+        let mut rgb = Vec::with_capacity(3 * n);
+        for _ in 0..n {
+            rgb.extend_from_slice(&background);
+        }
+        Framebuffer {
+            width,
+            height,
+            rgb,
+            depth_m: vec![f32::INFINITY; n],
+            cos_incidence: vec![0.0; n],
+        }
+    }
+}
+
+/// Camera intrinsics and lighting as the inner loop wants them.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct View {
+    pub fx: f32,
+    pub fy: f32,
+    pub cx: f32,
+    pub cy: f32,
+    /// Unit vector towards the light, optical frame.
+    pub light: Vector3<f32>,
+    pub specular: bool,
+}
+
+/// A screen-space vertex: pixel coordinates and 1/z.
+#[derive(Debug, Clone, Copy)]
+struct ScreenVertex {
+    x: f32,
+    y: f32,
+    inv_z: f32,
+}
+
+/// Draws every triangle into `fb` with the z-test.
+pub fn draw_triangles(fb: &mut Framebuffer, triangles: &[Triangle], view: &View) {
+    for tri in triangles {
+        draw_triangle(fb, tri, view);
+    }
+}
+
+fn draw_triangle(fb: &mut Framebuffer, tri: &Triangle, view: &View) {
+    // The camera sits at the origin: the face is seen only from its front side.
+    if tri.normal.dot(&tri.p[0]) >= 0.0 {
+        return;
+    }
+    let mut clipped = [Vector3::zeros(); 4];
+    let count = clip_near(&tri.p, &mut clipped);
+    if count < 3 {
+        return;
+    }
+    let shade = FaceShade::new(tri, view);
+    let project = |p: &Vector3<f32>| ScreenVertex {
+        x: view.fx * p.x / p.z + view.cx,
+        y: view.fy * p.y / p.z + view.cy,
+        inv_z: 1.0 / p.z,
+    };
+    let v0 = project(&clipped[0]);
+    for k in 1..count - 1 {
+        let tri_screen = [v0, project(&clipped[k]), project(&clipped[k + 1])];
+        raster_screen_triangle(fb, tri_screen, &shade, view);
+    }
+}
+
+/// Sutherland–Hodgman against z >= [`NEAR_M`]: writes 0, 3 or 4 vertices, returns how many.
+fn clip_near(p: &[Vector3<f32>; 3], out: &mut [Vector3<f32>; 4]) -> usize {
+    let mut n = 0;
+    for i in 0..3 {
+        let a = p[i];
+        let b = p[(i + 1) % 3];
+        let a_in = a.z >= NEAR_M;
+        let b_in = b.z >= NEAR_M;
+        if a_in {
+            out[n] = a;
+            n += 1;
+        }
+        if a_in != b_in && n < 4 {
+            let t = (NEAR_M - a.z) / (b.z - a.z);
+            out[n] = a + (b - a) * t;
+            n += 1;
+        }
+    }
+    n
+}
+
+/// Per-face shading constants.
+struct FaceShade {
+    /// Colour after ambient + Lambert (0–255).
+    lit: [f32; 3],
+    normal: Vector3<f32>,
+    shiny: bool,
+}
+
+impl FaceShade {
+    fn new(tri: &Triangle, view: &View) -> Self {
+        let lambert = AMBIENT + DIFFUSE * tri.normal.dot(&view.light).max(0.0);
+        FaceShade {
+            lit: tri.material.rgb.map(|c| c * lambert),
+            normal: tri.normal,
+            shiny: view.specular && tri.material.shiny,
+        }
+    }
+
+    /// Colour and |cos incidence| at the pixel whose normalised ray is `ray` (z = 1).
+    fn at(&self, ray: Vector3<f32>, light: &Vector3<f32>) -> ([u8; 3], f32) {
+        let inv_len = 1.0 / ray.norm();
+        let cos_incidence = (self.normal.dot(&ray) * inv_len).abs();
+        let mut rgb = self.lit;
+        if self.shiny {
+            // Blinn-Phong: half vector between light and eye (eye = −ray).
+            let half = (light - ray * inv_len).normalize();
+            let s = self.normal.dot(&half).max(0.0);
+            let s2 = s * s;
+            let s8 = (s2 * s2) * (s2 * s2);
+            let s32 = (s8 * s8) * (s8 * s8);
+            let add = 255.0 * SPECULAR * s32;
+            rgb = rgb.map(|c| c + add);
+        }
+        (rgb.map(|c| c.clamp(0.0, 255.0).round() as u8), cos_incidence)
+    }
+}
+
+fn edge(a: &ScreenVertex, b: &ScreenVertex, x: f32, y: f32) -> f32 {
+    (b.x - a.x) * (y - a.y) - (b.y - a.y) * (x - a.x)
+}
+
+fn raster_screen_triangle(
+    fb: &mut Framebuffer,
+    mut v: [ScreenVertex; 3],
+    shade: &FaceShade,
+    view: &View,
+) {
+    let mut area = edge(&v[0], &v[1], v[2].x, v[2].y);
+    if !area.is_finite() || area.abs() < 1e-9 {
+        return;
+    }
+    if area < 0.0 {
+        v.swap(1, 2);
+        area = -area;
+    }
+    let Some((x0, x1, y0, y1)) = bounding_rect(&v, fb.width, fb.height) else {
+        return;
+    };
+    let inv_area = 1.0 / area;
+    // Weights: w0 for v0 is the edge v1→v2, and so on; each steps by a constant per pixel.
+    let step_x = [v[1].y - v[2].y, v[2].y - v[0].y, v[0].y - v[1].y];
+    let step_y = [v[2].x - v[1].x, v[0].x - v[2].x, v[1].x - v[0].x];
+    let inv_z = [v[0].inv_z, v[1].inv_z, v[2].inv_z];
+    let (fx0, fy0) = (x0 as f32, y0 as f32);
+    let mut row_w = [
+        edge(&v[1], &v[2], fx0, fy0),
+        edge(&v[2], &v[0], fx0, fy0),
+        edge(&v[0], &v[1], fx0, fy0),
+    ];
+    for row in y0..=y1 {
+        let mut w = row_w;
+        let ray_y = (row as f32 - view.cy) / view.fy;
+        let base = row * fb.width;
+        for col in x0..=x1 {
+            if w[0] >= 0.0 && w[1] >= 0.0 && w[2] >= 0.0 {
+                let iz = (w[0] * inv_z[0] + w[1] * inv_z[1] + w[2] * inv_z[2]) * inv_area;
+                let i = base + col;
+                let z = 1.0 / iz;
+                if z < fb.depth_m[i] && z >= NEAR_M {
+                    let ray = Vector3::new((col as f32 - view.cx) / view.fx, ray_y, 1.0);
+                    let (rgb, cos) = shade.at(ray, &view.light);
+                    fb.depth_m[i] = z;
+                    fb.cos_incidence[i] = cos;
+                    fb.rgb[3 * i..3 * i + 3].copy_from_slice(&rgb);
+                }
+            }
+            for (wk, s) in w.iter_mut().zip(step_x) {
+                *wk += s;
+            }
+        }
+        for (wk, s) in row_w.iter_mut().zip(step_y) {
+            *wk += s;
+        }
+    }
+}
+
+/// Pixel rectangle covering the triangle, clamped to the image; `None` when off-screen.
+fn bounding_rect(
+    v: &[ScreenVertex; 3],
+    width: usize,
+    height: usize,
+) -> Option<(usize, usize, usize, usize)> {
+    let min_x = v[0].x.min(v[1].x).min(v[2].x).ceil().max(0.0);
+    let max_x = v[0].x.max(v[1].x).max(v[2].x).floor().min(width as f32 - 1.0);
+    let min_y = v[0].y.min(v[1].y).min(v[2].y).ceil().max(0.0);
+    let max_y = v[0].y.max(v[1].y).max(v[2].y).floor().min(height as f32 - 1.0);
+    if !(min_x <= max_x && min_y <= max_y) {
+        return None;
+    }
+    Some((min_x as usize, max_x as usize, min_y as usize, max_y as usize))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::mesh::Material;
+    use super::*;
+
+    fn view() -> View {
+        View {
+            fx: 100.0,
+            fy: 100.0,
+            cx: 50.0,
+            cy: 50.0,
+            light: Vector3::new(0.0, 0.0, -1.0),
+            specular: false,
+        }
+    }
+
+    fn facing_square(z: f32, half: f32, rgb: [u8; 3]) -> [Triangle; 2] {
+        let c = [(-half, -half), (half, -half), (half, half), (-half, half)]
+            .map(|(x, y)| Vector3::new(x, y, z));
+        let material = Material::matte(rgb);
+        let normal = Vector3::new(0.0, 0.0, -1.0);
+        [
+            Triangle {
+                p: [c[0], c[1], c[2]],
+                normal,
+                material,
+            },
+            Triangle {
+                p: [c[0], c[3], c[2]],
+                normal,
+                material,
+            },
+        ]
+    }
+
+    #[test]
+    fn square_covers_its_projection_and_nearer_wins() {
+        let mut fb = Framebuffer::new(100, 100, [0, 0, 0]);
+        let far = facing_square(2.0, 0.5, [0, 0, 200]);
+        let near = facing_square(1.0, 0.1, [200, 0, 0]);
+        draw_triangles(&mut fb, &near, &view());
+        draw_triangles(&mut fb, &far, &view());
+        // Far square spans ±25 px around the centre, the near one ±10 px.
+        let at = |x: usize, y: usize| (fb.rgb[3 * (y * 100 + x)], fb.depth_m[y * 100 + x]);
+        assert_eq!(at(50, 50), (200, 1.0));
+        assert_eq!(at(70, 50).1, 2.0);
+        assert_eq!(at(80, 50).1, f32::INFINITY);
+        // Every pixel inside, none outside: the far square has 51 x 51 pixel centres.
+        let covered = fb.depth_m.iter().filter(|d| d.is_finite()).count();
+        assert_eq!(covered, 51 * 51);
+    }
+
+    #[test]
+    fn back_faces_and_triangles_behind_the_camera_are_skipped() {
+        let mut fb = Framebuffer::new(100, 100, [0, 0, 0]);
+        let mut back = facing_square(1.0, 0.1, [9, 9, 9]);
+        for t in &mut back {
+            t.normal = -t.normal;
+        }
+        draw_triangles(&mut fb, &back, &view());
+        draw_triangles(&mut fb, &facing_square(-1.0, 0.1, [9, 9, 9]), &view());
+        assert!(fb.depth_m.iter().all(|d| d.is_infinite()));
+    }
+
+    #[test]
+    fn a_triangle_crossing_the_near_plane_is_clipped_not_dropped() {
+        let p = [
+            Vector3::new(0.0, 0.0, -0.5),
+            Vector3::new(0.2, 0.0, 1.0),
+            Vector3::new(0.0, 0.2, 1.0),
+        ];
+        let mut out = [Vector3::zeros(); 4];
+        assert_eq!(clip_near(&p, &mut out), 4);
+        assert!(out.iter().all(|v| v.z >= NEAR_M - 1e-6));
+    }
+}
