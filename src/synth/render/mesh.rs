@@ -159,7 +159,6 @@ impl MeshSink<'_> {
 
     /// A cylinder of `radius` along local z from `z0` to `z1` around local (x, y), with its
     /// end disc at `z1` (the disc at `z0` is never seen: it sits on a face).
-    #[allow(clippy::too_many_arguments)]
     pub fn push_cylinder(
         &mut self,
         base_from_local: &Isometry3<f64>,

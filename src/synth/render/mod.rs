@@ -187,7 +187,8 @@ impl Renderer {
         raster::draw_triangles(&mut fb, &triangles, &self.view);
         glare::composite_glare(&mut fb, &self.cam, &scene.glare);
         let mut rng = frame_rng(self.cfg.seed, frame_index);
-        let depth_mm = noise::depth_to_mm(&fb, &self.cfg.depth_noise, &mut rng);
+        let focal_px = self.view.fx.min(self.view.fy);
+        let depth_mm = noise::depth_to_mm(&fb, &self.cfg.depth_noise, focal_px, &mut rng);
         Ok(RgbdFrame {
             width: self.cam.width,
             height: self.cam.height,
@@ -207,7 +208,10 @@ impl Renderer {
             count: scenes.len(),
         };
         let count = u64::try_from(scenes.len()).map_err(|_| overflow.clone())?;
-        if first_frame_index.checked_add(count).is_none() {
+        if first_frame_index
+            .checked_add(count.saturating_sub(1))
+            .is_none()
+        {
             return Err(overflow);
         }
         scenes

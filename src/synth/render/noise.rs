@@ -6,7 +6,9 @@
 //! - out of range (`min_range_m`..`max_range_m`) → 0;
 //! - surface steep to the ray (incidence beyond `max_incidence_rad`) → 0;
 //! - the far side of a depth discontinuity larger than `edge_jump_m`, within `edge_band_px`
-//!   pixels of the nearer surface (the stereo shadow: the nearer object keeps its outline) → 0;
+//!   pixels of the nearer surface (the stereo shadow: the nearer object keeps its outline) → 0.
+//!   A slanted plane changes depth from pixel to pixel too (by about z · tan θ / f per pixel at
+//!   incidence θ), so that much per pixel of band is allowed on top of `edge_jump_m`;
 //! - a random dropout with probability `dropout_rate` → 0;
 //! - otherwise z + N(0, σ²) with σ = `sigma_per_m2` · z² (the stereo error grows with the
 //!   square of the distance), quantised to 1 mm.
@@ -101,13 +103,19 @@ impl DepthNoise {
     }
 }
 
-/// Depth in mm (0 = invalid) from the clean buffer, drawing noise from `rng`.
-pub fn depth_to_mm(fb: &Framebuffer, noise: &DepthNoise, rng: &mut ChaCha8Rng) -> Vec<u16> {
+/// Depth in mm (0 = invalid) from the clean buffer, drawing noise from `rng`; `focal_px` is
+/// the camera's focal length (for the slope allowance of the edge test).
+pub fn depth_to_mm(
+    fb: &Framebuffer,
+    noise: &DepthNoise,
+    focal_px: f32,
+    rng: &mut ChaCha8Rng,
+) -> Vec<u16> {
     if !noise.enabled {
         return fb.depth_m.iter().map(|&z| clean_mm(z)).collect();
     }
     let near_min = neighbourhood_min(&fb.depth_m, fb.width, fb.height, noise.edge_band_px);
-    let params = PixelNoise::new(noise);
+    let params = PixelNoise::new(noise, focal_px);
     fb.depth_m
         .iter()
         .zip(&fb.cos_incidence)
@@ -135,14 +143,17 @@ struct PixelNoise {
     a: f32,
     min_cos: f32,
     jump: f32,
+    /// band (px) / focal length (px): the slope allowance per unit of z · tan θ.
+    band_over_focal: f32,
     dropout_threshold: u64,
     min_z: f32,
     max_z: f32,
 }
 
 impl PixelNoise {
-    fn new(noise: &DepthNoise) -> Self {
+    fn new(noise: &DepthNoise, focal_px: f32) -> Self {
         PixelNoise {
+            band_over_focal: noise.edge_band_px as f32 / focal_px.max(1.0),
             a: noise.sigma_per_m2 as f32,
             min_cos: noise.max_incidence_rad.cos() as f32,
             jump: noise.edge_jump_m as f32,
@@ -156,13 +167,22 @@ impl PixelNoise {
         let invalid = z < self.min_z
             || z > self.max_z
             || cos_incidence < self.min_cos
-            || z_min_near < z - self.jump
             || (random & 0xffff) < self.dropout_threshold;
-        if invalid {
+        if invalid || self.is_far_side_of_edge(z, cos_incidence, z_min_near) {
             return 0;
         }
         let sigma = self.a * z * z;
         clean_mm(z + sigma * irwin_hall_3(random >> 16))
+    }
+}
+
+impl PixelNoise {
+    /// A neighbour nearer than this pixel's own plane can explain (`cos_incidence` >= the
+    /// steepness limit here, so tan θ is bounded).
+    fn is_far_side_of_edge(&self, z: f32, cos_incidence: f32, z_min_near: f32) -> bool {
+        let cos = cos_incidence.clamp(1e-3, 1.0);
+        let tan = (1.0 - cos * cos).sqrt() / cos;
+        z_min_near < z - self.jump - z * tan * self.band_over_focal
     }
 }
 
@@ -233,16 +253,26 @@ mod tests {
             ..DepthNoise::default()
         };
         let mut rng = ChaCha8Rng::seed_from_u64(1);
-        let mm = depth_to_mm(&fb, &noise, &mut rng);
+        let mm = depth_to_mm(&fb, &noise, 500.0, &mut rng);
         assert_eq!(&mm[..w], &[500, 500, 500, 500, 0, 800, 800, 800]);
     }
 
     #[test]
     fn steep_surfaces_and_out_of_range_read_zero() {
-        let params = PixelNoise::new(&DepthNoise::default());
+        let params = PixelNoise::new(&DepthNoise::default(), 500.0);
         assert_eq!(params.noisy_mm(0.8, 0.1, 0.8, u64::MAX), 0);
         assert_eq!(params.noisy_mm(0.05, 1.0, 0.05, u64::MAX), 0);
         assert_ne!(params.noisy_mm(0.8, 1.0, 0.8, u64::MAX), 0);
+    }
+
+    #[test]
+    fn a_slanted_plane_is_not_an_edge_but_a_step_is() {
+        let params = PixelNoise::new(&DepthNoise::default(), 300.0);
+        // At 60° incidence and 1 m the plane changes 5.8 mm a pixel; a 19 mm step does not.
+        let cos60 = 0.5;
+        assert!(!params.is_far_side_of_edge(1.0, cos60, 1.0 - 0.012));
+        assert!(params.is_far_side_of_edge(1.0, cos60, 1.0 - 0.019));
+        assert!(params.is_far_side_of_edge(1.0, 1.0, 1.0 - 0.011));
     }
 
     #[test]

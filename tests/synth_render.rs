@@ -1,0 +1,441 @@
+//! The synth renderer against the pinhole model and the depth-noise model: projection and
+//! depth of a known brick, colours and occlusion, the D435-like noise (σ ∝ z², edges, steep
+//! faces, determinism), the gripper's fingers, batch = sequential, and bad input as errors.
+
+use duplo_batch::robot::GripperModel;
+use duplo_batch::synth::camera::CameraModel;
+use duplo_batch::synth::render::mesh::gripper_dims;
+use duplo_batch::synth::render::{
+    BACKGROUND_RGB, DepthNoise, RenderConfig, RenderError, RgbdFrame, render_frame,
+    render_frames,
+};
+use duplo_batch::synth::scene::{
+    BrickView, DUPLO_BRICK_HEIGHT_M, FrameScene, Glare, GripperView, Workspace,
+    base_from_tcp_down, colors, duplo_brick,
+};
+use nalgebra::{Isometry3, Point3};
+
+/// The example workspace with both plates moved to the far end of the table, leaving plain
+/// table around (0.15, 0).
+fn open_workspace() -> Workspace {
+    let mut ws = Workspace::example();
+    let z = ws.assembly_plate.base_from_plate.translation.z;
+    ws.assembly_plate.base_from_plate = Isometry3::translation(0.8, -0.4, z);
+    ws.pick_plate.base_from_plate = Isometry3::translation(0.8, 0.1, z);
+    ws
+}
+
+fn camera(eye: [f64; 3], target: [f64; 3], width: u32, height: u32) -> CameraModel {
+    CameraModel::d435(width, height, 30.0, CameraModel::look_at(eye, target)).unwrap()
+}
+
+fn clean() -> RenderConfig {
+    RenderConfig {
+        specular: true,
+        depth_noise: DepthNoise::off(),
+        seed: 0,
+    }
+}
+
+/// Pixel coordinates and optical z of a base point, by the pinhole formula.
+fn pinhole(cam: &CameraModel, point: [f64; 3]) -> (usize, usize, f64) {
+    let p = cam.base_from_optical.inverse() * Point3::from(point);
+    let u = cam.fx * p.x / p.z + cam.cx;
+    let v = cam.fy * p.y / p.z + cam.cy;
+    (u.round() as usize, v.round() as usize, p.z)
+}
+
+fn pixel(frame: &RgbdFrame, x: usize, y: usize) -> ([u8; 3], u16) {
+    let i = y * frame.width as usize + x;
+    let rgb = [frame.rgb[3 * i], frame.rgb[3 * i + 1], frame.rgb[3 * i + 2]];
+    (rgb, frame.depth_mm[i])
+}
+
+/// Hue in degrees (0 = red), `None` for greys.
+fn hue_deg(rgb: [u8; 3]) -> Option<f64> {
+    let [r, g, b] = rgb.map(|c| f64::from(c) / 255.0);
+    let max = r.max(g).max(b);
+    let min = r.min(g).min(b);
+    let delta = max - min;
+    if delta < 0.05 {
+        return None;
+    }
+    let h = if max == r {
+        ((g - b) / delta).rem_euclid(6.0)
+    } else if max == g {
+        (b - r) / delta + 2.0
+    } else {
+        (r - g) / delta + 4.0
+    };
+    Some(60.0 * h)
+}
+
+fn is_red(rgb: [u8; 3]) -> bool {
+    hue_deg(rgb).is_some_and(|h| !(20.0..=340.0).contains(&h))
+}
+
+fn brick_on_table(studs: [u32; 2], rgb: [u8; 3], x: f64, y: f64, z_bottom: f64) -> BrickView {
+    let pose = Isometry3::translation(x, y, z_bottom + 0.5 * DUPLO_BRICK_HEIGHT_M);
+    duplo_brick(studs, rgb, pose)
+}
+
+fn scene_of(bricks: Vec<BrickView>) -> FrameScene {
+    FrameScene {
+        bricks,
+        gripper: None,
+        glare: Vec::new(),
+    }
+}
+
+#[test]
+fn brick_top_centre_projects_by_the_pinhole_model_with_its_optical_z() {
+    let ws = open_workspace();
+    let cam = camera([0.25, 0.05, 0.7], [0.15, 0.0, 0.0], 640, 480);
+    let brick = brick_on_table([2, 2], colors::RED, 0.15, 0.0, 0.0);
+    let top_centre = [0.15, 0.0, DUPLO_BRICK_HEIGHT_M];
+    let frame = render_frame(&ws, &cam, &scene_of(vec![brick]), &clean(), 0).unwrap();
+    let (u, v, z) = pinhole(&cam, top_centre);
+    let (rgb, depth_mm) = pixel(&frame, u, v);
+    assert!(is_red(rgb), "top centre pixel {rgb:?} is not the red brick");
+    assert!(
+        (f64::from(depth_mm) - z * 1000.0).abs() <= 1.0,
+        "depth {depth_mm} mm, optical z {:.1} mm",
+        z * 1000.0
+    );
+    // 5 cm beside the brick: the table, not the brick.
+    let (u, v, _) = pinhole(&cam, [0.15, 0.07, 0.0]);
+    let (rgb, depth_mm) = pixel(&frame, u, v);
+    assert!(!is_red(rgb) && depth_mm > 0);
+}
+
+#[test]
+fn pixels_beyond_the_table_show_the_background_with_no_depth() {
+    let ws = open_workspace();
+    let cam = camera([0.9, 0.0, 0.5], [1.3, 0.0, 0.0], 320, 240);
+    let frame = render_frame(&ws, &cam, &FrameScene::default(), &clean(), 0).unwrap();
+    let (u, v, _) = pinhole(&cam, [1.4, 0.0, 0.0]);
+    assert_eq!(pixel(&frame, u, v), (BACKGROUND_RGB, 0));
+    // And the table, nearer, is drawn.
+    let (u, v, _) = pinhole(&cam, [1.0, 0.0, 0.0]);
+    assert_ne!(pixel(&frame, u, v).0, BACKGROUND_RGB);
+    assert!(pixel(&frame, u, v).1 > 0);
+}
+
+#[test]
+fn visible_pixels_of_a_red_brick_are_red() {
+    let ws = open_workspace();
+    let cam = camera([0.45, 0.2, 0.6], [0.15, 0.0, 0.0], 320, 240);
+    let empty = render_frame(&ws, &cam, &FrameScene::default(), &clean(), 0).unwrap();
+    let bricks = vec![brick_on_table([2, 4], colors::RED, 0.15, 0.0, 0.0)];
+    let frame = render_frame(&ws, &cam, &scene_of(bricks), &clean(), 0).unwrap();
+    let changed: Vec<usize> = (0..empty.depth_mm.len())
+        .filter(|&i| empty.depth_mm[i] != frame.depth_mm[i])
+        .collect();
+    assert!(changed.len() > 200, "brick covers {} px", changed.len());
+    for i in changed {
+        let rgb = [frame.rgb[3 * i], frame.rgb[3 * i + 1], frame.rgb[3 * i + 2]];
+        assert!(is_red(rgb), "brick pixel {i} is {rgb:?}");
+    }
+}
+
+#[test]
+fn a_brick_behind_a_nearer_one_is_hidden() {
+    let ws = open_workspace();
+    let cam = camera([0.15, 0.02, 0.7], [0.15, 0.0, 0.0], 320, 240);
+    let blue = brick_on_table([2, 2], colors::BLUE, 0.15, 0.0, 0.0);
+    let red_above = brick_on_table([4, 4], colors::RED, 0.15, 0.0, 0.1);
+    let is_blue = |rgb: [u8; 3]| hue_deg(rgb).is_some_and(|h| (200.0..=250.0).contains(&h));
+    let count_blue = |f: &RgbdFrame| f.rgb.chunks_exact(3).filter(|c| is_blue([c[0], c[1], c[2]])).count();
+    let alone = render_frame(&ws, &cam, &scene_of(vec![blue.clone()]), &clean(), 0).unwrap();
+    assert!(count_blue(&alone) > 100, "the blue brick is visible on its own");
+    // Drawn in either order, the nearer red brick wins.
+    for bricks in [vec![blue.clone(), red_above.clone()], vec![red_above, blue]] {
+        let frame = render_frame(&ws, &cam, &scene_of(bricks), &clean(), 0).unwrap();
+        assert_eq!(count_blue(&frame), 0);
+    }
+}
+
+/// Std (mm) of noisy − clean depth over the central 80 x 80 px of a top-down view of the bare
+/// table from `height_m`.
+fn noise_std_mm(height_m: f64) -> f64 {
+    let ws = open_workspace();
+    let cam = camera([0.15, 0.0, height_m], [0.15, 0.0, 0.0], 320, 240);
+    let scene = FrameScene::default();
+    let clean_frame = render_frame(&ws, &cam, &scene, &clean(), 0).unwrap();
+    let noisy_cfg = RenderConfig {
+        depth_noise: DepthNoise::default(),
+        seed: 11,
+        ..clean()
+    };
+    let noisy = render_frame(&ws, &cam, &scene, &noisy_cfg, 3).unwrap();
+    let mut diffs = Vec::new();
+    for y in 80..160 {
+        for x in 120..200 {
+            let i = y * 320 + x;
+            let (c, n) = (clean_frame.depth_mm[i], noisy.depth_mm[i]);
+            assert!((f64::from(c) - height_m * 1000.0).abs() <= 1.0, "table at {c} mm");
+            if n > 0 {
+                diffs.push(f64::from(n) - f64::from(c));
+            }
+        }
+    }
+    assert!(diffs.len() > 6000, "only {} valid pixels", diffs.len());
+    let mean = diffs.iter().sum::<f64>() / diffs.len() as f64;
+    let var = diffs.iter().map(|d| (d - mean).powi(2)).sum::<f64>() / diffs.len() as f64;
+    var.sqrt()
+}
+
+#[test]
+fn depth_noise_std_grows_with_the_square_of_the_distance() {
+    let near = noise_std_mm(0.7);
+    let far = noise_std_mm(1.4);
+    // σ = 0.0015 · z²: 0.74 mm and 2.94 mm (plus the 1 mm quantisation); linear would be 2x.
+    let ratio = far / near;
+    assert!((3.0..=5.0).contains(&ratio), "std {near:.2} → {far:.2} mm, ratio {ratio:.2}");
+    assert!((2.4..=3.5).contains(&far), "std at 1.4 m {far:.2} mm");
+}
+
+#[test]
+fn depth_is_zero_on_the_far_side_of_edges() {
+    let ws = open_workspace();
+    let cam = camera([0.15, 0.0, 0.7], [0.15, 0.0, 0.0], 320, 240);
+    let scene = scene_of(vec![brick_on_table([2, 2], colors::RED, 0.15, 0.0, 0.0)]);
+    let clean_frame = render_frame(&ws, &cam, &scene, &clean(), 0).unwrap();
+    let noisy_cfg = RenderConfig {
+        depth_noise: DepthNoise {
+            dropout_rate: 0.0,
+            ..DepthNoise::default()
+        },
+        ..clean()
+    };
+    let noisy = render_frame(&ws, &cam, &scene, &noisy_cfg, 0).unwrap();
+    let top_mm = 700 - 19; // brick top (studs reach 4.5 mm higher)
+    let (w, h) = (320usize, 240usize);
+    let (mut ring, mut ring_zero, mut table, mut table_valid) = (0, 0, 0, 0);
+    for y in 1..h - 1 {
+        for x in 1..w - 1 {
+            let i = y * w + x;
+            if clean_frame.depth_mm[i] < 695 {
+                continue; // not the table
+            }
+            let touches_brick = [i - 1, i + 1, i - w, i + w]
+                .iter()
+                .any(|&j| clean_frame.depth_mm[j] > 0 && clean_frame.depth_mm[j] <= top_mm + 5);
+            if touches_brick {
+                ring += 1;
+                ring_zero += usize::from(noisy.depth_mm[i] == 0);
+            } else {
+                table += 1;
+                table_valid += usize::from(noisy.depth_mm[i] > 0);
+            }
+        }
+    }
+    assert!(ring > 50, "ring of {ring} px");
+    assert_eq!(ring_zero, ring, "every table pixel next to the brick reads 0");
+    assert!(table_valid as f64 > 0.99 * table as f64, "{table_valid} of {table}");
+}
+
+#[test]
+fn depth_is_zero_where_the_surface_is_steep_to_the_ray() {
+    let ws = open_workspace();
+    let cfg = RenderConfig {
+        depth_noise: DepthNoise {
+            dropout_rate: 0.0,
+            ..DepthNoise::default()
+        },
+        ..clean()
+    };
+    // The table seen at 6° elevation (incidence 84°) and at 40° (incidence 50°).
+    for (eye, expect_valid) in [([1.15, 0.0, 0.105], false), ([0.95, 0.0, 0.67], true)] {
+        let cam = camera(eye, [0.15, 0.0, 0.0], 320, 240);
+        let frame = render_frame(&ws, &cam, &FrameScene::default(), &cfg, 0).unwrap();
+        let clean_frame = render_frame(&ws, &cam, &FrameScene::default(), &clean(), 0).unwrap();
+        let (u, v, _) = pinhole(&cam, [0.15, 0.0, 0.0]);
+        assert!(pixel(&clean_frame, u, v).1 > 0, "the table is there");
+        assert_eq!(pixel(&frame, u, v).1 > 0, expect_valid, "eye {eye:?}");
+    }
+}
+
+#[test]
+fn noise_depends_on_seed_and_frame_index_only() {
+    let ws = Workspace::example();
+    let cam = camera([0.95, 0.0, 0.75], [0.45, 0.0, 0.0], 160, 120);
+    let scene = FrameScene::example(&ws, 0);
+    let cfg = RenderConfig {
+        seed: 5,
+        ..RenderConfig::default()
+    };
+    let a = render_frame(&ws, &cam, &scene, &cfg, 7).unwrap();
+    let b = render_frame(&ws, &cam, &scene, &cfg, 7).unwrap();
+    assert_eq!(a, b);
+    let other_index = render_frame(&ws, &cam, &scene, &cfg, 8).unwrap();
+    assert_ne!(a.depth_mm, other_index.depth_mm);
+    assert_eq!(a.rgb, other_index.rgb, "colour has no noise");
+    let other_seed = RenderConfig { seed: 6, ..cfg };
+    assert_ne!(a.depth_mm, render_frame(&ws, &cam, &scene, &other_seed, 7).unwrap().depth_mm);
+}
+
+#[test]
+fn gripper_fingers_stand_at_plus_minus_half_the_opening_along_tcp_y() {
+    let ws = open_workspace();
+    // A side view along −x, level with the TCP, so both fingers and the gap are seen.
+    let cam = camera([0.75, 0.0, 0.2], [0.15, 0.0, 0.2], 640, 480);
+    for model in [GripperModel::Robotiq2F85, GripperModel::PandaHand] {
+        let dims = gripper_dims(model);
+        let opening_m = 0.05;
+        let base_from_tcp = base_from_tcp_down([0.15, 0.0, 0.2], 0.0);
+        let scene = FrameScene {
+            gripper: Some(GripperView {
+                model,
+                base_from_tcp,
+                opening_m,
+            }),
+            ..FrameScene::default()
+        };
+        let frame = render_frame(&ws, &cam, &scene, &clean(), 0).unwrap();
+        let y_finger = 0.5 * opening_m + 0.5 * dims.finger_thickness_m;
+        for side in [-1.0, 1.0] {
+            // The finger's face towards the camera, at the TCP's height, in TCP coordinates.
+            let in_tcp = Point3::new(0.5 * dims.finger_width_m, side * y_finger, 0.0);
+            let p = base_from_tcp * in_tcp;
+            let (u, v, z) = pinhole(&cam, [p.x, p.y, p.z]);
+            let (rgb, depth_mm) = pixel(&frame, u, v);
+            for (c, f) in rgb.iter().zip(dims.finger_rgb) {
+                assert!(
+                    f64::from(*c) <= f64::from(f) + 1.0 && f64::from(*c) >= 0.3 * f64::from(f),
+                    "{model:?} finger at y {side}: {rgb:?}"
+                );
+            }
+            assert!((f64::from(depth_mm) - z * 1000.0).abs() <= 1.0);
+        }
+        // Between the pads: nothing (the ray passes over the table to the background).
+        let (u, v, _) = pinhole(&cam, [0.15, 0.0, 0.2]);
+        assert_eq!(pixel(&frame, u, v), (BACKGROUND_RGB, 0), "{model:?} gap");
+    }
+}
+
+#[test]
+fn glare_is_bright_and_keeps_the_surface_depth() {
+    let ws = open_workspace();
+    let cam = camera([0.15, 0.0, 0.7], [0.15, 0.0, 0.0], 320, 240);
+    let plain = render_frame(&ws, &cam, &FrameScene::default(), &clean(), 0).unwrap();
+    let scene = FrameScene {
+        glare: vec![Glare {
+            base_point_m: [0.15, 0.0, 0.0],
+            radius_m: 0.02,
+        }],
+        ..FrameScene::default()
+    };
+    let frame = render_frame(&ws, &cam, &scene, &clean(), 0).unwrap();
+    let (u, v, _) = pinhole(&cam, [0.15, 0.0, 0.0]);
+    let (rgb, depth) = pixel(&frame, u, v);
+    assert!(rgb.iter().all(|&c| c >= 240), "glare centre {rgb:?}");
+    assert_eq!(depth, pixel(&plain, u, v).1);
+    assert_eq!(frame.depth_mm, plain.depth_mm);
+}
+
+#[test]
+fn render_frames_equals_sequential_render_frame() {
+    let ws = Workspace::example();
+    let cam = camera([0.95, 0.0, 0.75], [0.45, 0.0, 0.0], 160, 120);
+    let scenes: Vec<FrameScene> = (0..6).map(|k| FrameScene::example(&ws, 40 * k)).collect();
+    let cfg = RenderConfig {
+        seed: 42,
+        ..RenderConfig::default()
+    };
+    let batch = render_frames(&ws, &cam, &scenes, &cfg, 100).unwrap();
+    assert_eq!(batch.len(), scenes.len());
+    for (k, (scene, frame)) in scenes.iter().zip(&batch).enumerate() {
+        let one = render_frame(&ws, &cam, scene, &cfg, 100 + k as u64).unwrap();
+        assert!(one == *frame, "frame {k} differs");
+    }
+    assert_ne!(batch[0], batch[1]);
+}
+
+#[test]
+fn bad_input_is_an_error_not_a_panic() {
+    let ws = Workspace::example();
+    let good = camera([0.95, 0.0, 0.75], [0.45, 0.0, 0.0], 64, 48);
+    let scene = FrameScene::example(&ws, 0);
+    let cfg = RenderConfig::default();
+    for (width, height) in [(0, 48), (64, 0), (8193, 48), (64, 100_000), (u32::MAX, u32::MAX)] {
+        let cam = CameraModel {
+            width,
+            height,
+            ..good.clone()
+        };
+        assert!(matches!(
+            render_frame(&ws, &cam, &scene, &cfg, 0),
+            Err(RenderError::ImageSize { .. })
+        ));
+    }
+    let nan_cam = CameraModel {
+        base_from_optical: Isometry3::translation(f64::NAN, 0.0, 1.0),
+        ..good.clone()
+    };
+    assert!(matches!(
+        render_frame(&ws, &nan_cam, &scene, &cfg, 0),
+        Err(RenderError::BadPose { .. })
+    ));
+    let inf_fx = CameraModel {
+        fx: f64::INFINITY,
+        ..good.clone()
+    };
+    assert!(render_frame(&ws, &inf_fx, &scene, &cfg, 0).is_err());
+
+    let mut bad_brick = scene.clone();
+    bad_brick.bricks[2].base_from_body = Isometry3::translation(0.0, f64::INFINITY, 0.0);
+    assert!(matches!(
+        render_frame(&ws, &good, &bad_brick, &cfg, 0),
+        Err(RenderError::Brick { index: 2, .. })
+    ));
+    let mut huge = scene.clone();
+    huge.bricks[0].studs = [u32::MAX, u32::MAX];
+    assert!(render_frame(&ws, &good, &huge, &cfg, 0).is_err());
+    let mut flat = scene.clone();
+    flat.bricks[0].height_m = -0.01;
+    assert!(render_frame(&ws, &good, &flat, &cfg, 0).is_err());
+
+    let mut bad_gripper = scene.clone();
+    if let Some(g) = bad_gripper.gripper.as_mut() {
+        g.base_from_tcp = Isometry3::translation(f64::NAN, 0.0, 0.0);
+    }
+    assert!(matches!(
+        render_frame(&ws, &good, &bad_gripper, &cfg, 0),
+        Err(RenderError::BadPose { .. })
+    ));
+    let mut wide = scene.clone();
+    if let Some(g) = wide.gripper.as_mut() {
+        g.opening_m = 0.5;
+    }
+    assert!(matches!(
+        render_frame(&ws, &good, &wide, &cfg, 0),
+        Err(RenderError::BadOpening { .. })
+    ));
+    let mut glare = scene.clone();
+    glare.glare.push(Glare {
+        base_point_m: [0.4, 0.0, 0.0],
+        radius_m: f64::NAN,
+    });
+    assert!(render_frame(&ws, &good, &glare, &cfg, 0).is_err());
+
+    let mut bad_ws = ws.clone();
+    bad_ws.pick_plate.studs = [0, 12];
+    assert!(render_frame(&bad_ws, &good, &scene, &cfg, 0).is_err());
+    let bad_noise = RenderConfig {
+        depth_noise: DepthNoise {
+            dropout_rate: f64::NAN,
+            ..DepthNoise::default()
+        },
+        ..cfg.clone()
+    };
+    assert!(render_frame(&ws, &good, &scene, &bad_noise, 0).is_err());
+
+    // One bad frame fails the batch; an index past u64::MAX is an error.
+    let scenes = vec![scene.clone(), bad_brick];
+    assert!(render_frames(&ws, &good, &scenes, &cfg, 0).is_err());
+    assert!(matches!(
+        render_frames(&ws, &good, &[scene.clone(), scene], &cfg, u64::MAX),
+        Err(RenderError::FrameIndexOverflow { .. })
+    ));
+}
