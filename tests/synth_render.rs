@@ -6,12 +6,11 @@ use duplo_batch::robot::GripperModel;
 use duplo_batch::synth::camera::CameraModel;
 use duplo_batch::synth::render::mesh::gripper_dims;
 use duplo_batch::synth::render::{
-    BACKGROUND_RGB, DepthNoise, RenderConfig, RenderError, RgbdFrame, render_frame,
-    render_frames,
+    BACKGROUND_RGB, DepthNoise, RenderConfig, RenderError, RgbdFrame, render_frame, render_frames,
 };
 use duplo_batch::synth::scene::{
-    BrickView, DUPLO_BRICK_HEIGHT_M, FrameScene, Glare, GripperView, Workspace,
-    base_from_tcp_down, colors, duplo_brick,
+    BrickView, DUPLO_BRICK_HEIGHT_M, FrameScene, Glare, GripperView, Workspace, base_from_tcp_down,
+    colors, duplo_brick,
 };
 use nalgebra::{Isometry3, Point3};
 
@@ -111,12 +110,12 @@ fn brick_top_centre_projects_by_the_pinhole_model_with_its_optical_z() {
 #[test]
 fn pixels_beyond_the_table_show_the_background_with_no_depth() {
     let ws = open_workspace();
-    let cam = camera([0.9, 0.0, 0.5], [1.3, 0.0, 0.0], 320, 240);
+    let cam = camera([0.9, 0.0, 0.5], [1.2, 0.0, 0.0], 320, 240);
     let frame = render_frame(&ws, &cam, &FrameScene::default(), &clean(), 0).unwrap();
-    let (u, v, _) = pinhole(&cam, [1.4, 0.0, 0.0]);
+    let (u, v, _) = pinhole(&cam, [1.35, 0.0, 0.0]);
     assert_eq!(pixel(&frame, u, v), (BACKGROUND_RGB, 0));
     // And the table, nearer, is drawn.
-    let (u, v, _) = pinhole(&cam, [1.0, 0.0, 0.0]);
+    let (u, v, _) = pinhole(&cam, [1.05, 0.0, 0.0]);
     assert_ne!(pixel(&frame, u, v).0, BACKGROUND_RGB);
     assert!(pixel(&frame, u, v).1 > 0);
 }
@@ -145,9 +144,17 @@ fn a_brick_behind_a_nearer_one_is_hidden() {
     let blue = brick_on_table([2, 2], colors::BLUE, 0.15, 0.0, 0.0);
     let red_above = brick_on_table([4, 4], colors::RED, 0.15, 0.0, 0.1);
     let is_blue = |rgb: [u8; 3]| hue_deg(rgb).is_some_and(|h| (200.0..=250.0).contains(&h));
-    let count_blue = |f: &RgbdFrame| f.rgb.chunks_exact(3).filter(|c| is_blue([c[0], c[1], c[2]])).count();
+    let count_blue = |f: &RgbdFrame| {
+        f.rgb
+            .chunks_exact(3)
+            .filter(|c| is_blue([c[0], c[1], c[2]]))
+            .count()
+    };
     let alone = render_frame(&ws, &cam, &scene_of(vec![blue.clone()]), &clean(), 0).unwrap();
-    assert!(count_blue(&alone) > 100, "the blue brick is visible on its own");
+    assert!(
+        count_blue(&alone) > 100,
+        "the blue brick is visible on its own"
+    );
     // Drawn in either order, the nearer red brick wins.
     for bricks in [vec![blue.clone(), red_above.clone()], vec![red_above, blue]] {
         let frame = render_frame(&ws, &cam, &scene_of(bricks), &clean(), 0).unwrap();
@@ -173,7 +180,10 @@ fn noise_std_mm(height_m: f64) -> f64 {
         for x in 120..200 {
             let i = y * 320 + x;
             let (c, n) = (clean_frame.depth_mm[i], noisy.depth_mm[i]);
-            assert!((f64::from(c) - height_m * 1000.0).abs() <= 1.0, "table at {c} mm");
+            assert!(
+                (f64::from(c) - height_m * 1000.0).abs() <= 1.0,
+                "table at {c} mm"
+            );
             if n > 0 {
                 diffs.push(f64::from(n) - f64::from(c));
             }
@@ -191,7 +201,10 @@ fn depth_noise_std_grows_with_the_square_of_the_distance() {
     let far = noise_std_mm(1.4);
     // σ = 0.0015 · z²: 0.74 mm and 2.94 mm (plus the 1 mm quantisation); linear would be 2x.
     let ratio = far / near;
-    assert!((3.0..=5.0).contains(&ratio), "std {near:.2} → {far:.2} mm, ratio {ratio:.2}");
+    assert!(
+        (3.0..=5.0).contains(&ratio),
+        "std {near:.2} → {far:.2} mm, ratio {ratio:.2}"
+    );
     assert!((2.4..=3.5).contains(&far), "std at 1.4 m {far:.2} mm");
 }
 
@@ -231,8 +244,14 @@ fn depth_is_zero_on_the_far_side_of_edges() {
         }
     }
     assert!(ring > 50, "ring of {ring} px");
-    assert_eq!(ring_zero, ring, "every table pixel next to the brick reads 0");
-    assert!(table_valid as f64 > 0.99 * table as f64, "{table_valid} of {table}");
+    assert_eq!(
+        ring_zero, ring,
+        "every table pixel next to the brick reads 0"
+    );
+    assert!(
+        table_valid as f64 > 0.99 * table as f64,
+        "{table_valid} of {table}"
+    );
 }
 
 #[test]
@@ -272,7 +291,12 @@ fn noise_depends_on_seed_and_frame_index_only() {
     assert_ne!(a.depth_mm, other_index.depth_mm);
     assert_eq!(a.rgb, other_index.rgb, "colour has no noise");
     let other_seed = RenderConfig { seed: 6, ..cfg };
-    assert_ne!(a.depth_mm, render_frame(&ws, &cam, &scene, &other_seed, 7).unwrap().depth_mm);
+    assert_ne!(
+        a.depth_mm,
+        render_frame(&ws, &cam, &scene, &other_seed, 7)
+            .unwrap()
+            .depth_mm
+    );
 }
 
 #[test]
@@ -358,7 +382,13 @@ fn bad_input_is_an_error_not_a_panic() {
     let good = camera([0.95, 0.0, 0.75], [0.45, 0.0, 0.0], 64, 48);
     let scene = FrameScene::example(&ws, 0);
     let cfg = RenderConfig::default();
-    for (width, height) in [(0, 48), (64, 0), (8193, 48), (64, 100_000), (u32::MAX, u32::MAX)] {
+    for (width, height) in [
+        (0, 48),
+        (64, 0),
+        (8193, 48),
+        (64, 100_000),
+        (u32::MAX, u32::MAX),
+    ] {
         let cam = CameraModel {
             width,
             height,

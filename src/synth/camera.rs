@@ -82,9 +82,7 @@ impl CameraModel {
 
     /// K (row-major 3x3) as sensor_msgs/CameraInfo wants it.
     pub fn k(&self) -> [f64; 9] {
-        [
-            self.fx, 0.0, self.cx, 0.0, self.fy, self.cy, 0.0, 0.0, 1.0,
-        ]
+        [self.fx, 0.0, self.cx, 0.0, self.fy, self.cy, 0.0, 0.0, 1.0]
     }
 
     /// P (row-major 3x4) as sensor_msgs/CameraInfo wants it (monocular: Tx = Ty = 0).
@@ -107,7 +105,9 @@ impl CameraModel {
     /// Pixel coordinates (u, v) and optical z (m) of a base-frame point; `None` behind the
     /// camera (z <= 0).
     pub fn project(&self, point_in_base: [f64; 3]) -> Option<([f64; 2], f64)> {
-        let p = self.base_from_optical.inverse_transform_point(&Point3::from(point_in_base));
+        let p = self
+            .base_from_optical
+            .inverse_transform_point(&Point3::from(point_in_base));
         (p.z > 0.0).then(|| {
             (
                 [self.fx * p.x / p.z + self.cx, self.fy * p.y / p.z + self.cy],
@@ -144,7 +144,12 @@ impl CameraModel {
 /// A pose whose translation and rotation are finite and whose quaternion is (nearly) unit.
 pub(crate) fn check_pose(what: &'static str, pose: &Isometry3<f64>) -> Result<(), RenderError> {
     let q = pose.rotation.coords;
-    let finite = pose.translation.vector.iter().chain(q.iter()).all(|v| v.is_finite());
+    let finite = pose
+        .translation
+        .vector
+        .iter()
+        .chain(q.iter())
+        .all(|v| v.is_finite());
     if finite && (q.norm() - 1.0).abs() < 1e-6 {
         Ok(())
     } else {
@@ -159,7 +164,10 @@ mod tests {
     #[test]
     fn d435_at_vga_has_the_reference_intrinsics() {
         let cam = CameraModel::d435(640, 480, 30.0, Isometry3::identity()).unwrap();
-        assert_eq!(cam.k(), [615.0, 0.0, 320.0, 0.0, 615.0, 240.0, 0.0, 0.0, 1.0]);
+        assert_eq!(
+            cam.k(),
+            [615.0, 0.0, 320.0, 0.0, 615.0, 240.0, 0.0, 0.0, 1.0]
+        );
         assert_eq!(cam.p()[2], 320.0);
         assert_eq!(cam.p()[10], 1.0);
         let hd = CameraModel::d435(1280, 720, 30.0, Isometry3::identity()).unwrap();
@@ -178,7 +186,9 @@ mod tests {
         assert!(x_right.z.abs() < 1e-12);
         // Straight down and degenerate input stay orthonormal.
         for (eye, target) in [([0.4, 0.0, 1.0], [0.4, 0.0, 0.0]), ([0.0; 3], [0.0; 3])] {
-            let r = CameraModel::look_at(eye, target).rotation.to_rotation_matrix();
+            let r = CameraModel::look_at(eye, target)
+                .rotation
+                .to_rotation_matrix();
             assert!((r.matrix() * r.matrix().transpose() - Matrix3::identity()).norm() < 1e-9);
         }
     }

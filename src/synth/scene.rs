@@ -218,14 +218,20 @@ impl FrameScene {
             ([5, 6], [2, 2], 2),
         ];
         for (k, (cell, studs, layer)) in structure.into_iter().enumerate() {
-            let pose = ws.assembly_plate.base_from_brick_body(cell, studs, layer, h);
+            let pose = ws
+                .assembly_plate
+                .base_from_brick_body(cell, studs, layer, h);
             bricks.push(duplo_brick(studs, palette[k % palette.len()], pose));
         }
         for k in 0..9u32 {
             let cell = [1 + 4 * (k % 3), 1 + 4 * (k / 3)];
             let studs = if k % 2 == 0 { [2, 4] } else { [2, 2] };
             let pose = ws.pick_plate.base_from_brick_body(cell, studs, 0, h);
-            bricks.push(duplo_brick(studs, palette[(k as usize + 2) % palette.len()], pose));
+            bricks.push(duplo_brick(
+                studs,
+                palette[(k as usize + 2) % palette.len()],
+                pose,
+            ));
         }
         let s = (frame % 300) as f64 / 300.0;
         let tcp_point = [0.45, 0.2 - 0.4 * s, 0.12 + 0.06 * (PI * s).sin()];

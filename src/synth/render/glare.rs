@@ -42,8 +42,14 @@ fn composite_one(fb: &mut Framebuffer, cam: &CameraModel, spot: &Glare) {
         return;
     }
     let clamp = |c: f32, len: usize| c.max(0.0).min(len as f32 - 1.0) as usize;
-    let (x0, x1) = (clamp((u - radius_px).ceil(), fb.width), clamp((u + radius_px).floor(), fb.width));
-    let (y0, y1) = (clamp((v - radius_px).ceil(), fb.height), clamp((v + radius_px).floor(), fb.height));
+    let (x0, x1) = (
+        clamp((u - radius_px).ceil(), fb.width),
+        clamp((u + radius_px).floor(), fb.width),
+    );
+    let (y0, y1) = (
+        clamp((v - radius_px).ceil(), fb.height),
+        clamp((v + radius_px).floor(), fb.height),
+    );
     let z_visible = z as f32 - GLARE_OCCLUSION_SLACK_M;
     for y in y0..=y1 {
         for x in x0..=x1 {

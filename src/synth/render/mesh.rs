@@ -277,8 +277,18 @@ impl MeshSink<'_> {
         let finger = Material::matte(d.finger_rgb);
         let z = [d.palm_bottom_z_m, d.finger_tip_z_m];
         let t = d.finger_thickness_m;
-        self.push_box(pose, [-fx, -half_open - t, z[0]], [fx, -half_open, z[1]], finger);
-        self.push_box(pose, [-fx, half_open, z[0]], [fx, half_open + t, z[1]], finger);
+        self.push_box(
+            pose,
+            [-fx, -half_open - t, z[0]],
+            [fx, -half_open, z[1]],
+            finger,
+        );
+        self.push_box(
+            pose,
+            [-fx, half_open, z[0]],
+            [fx, half_open + t, z[1]],
+            finger,
+        );
         let [px, py] = d.palm_size_m.map(|s| 0.5 * s);
         self.push_box(
             pose,

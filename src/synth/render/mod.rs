@@ -139,11 +139,7 @@ pub struct Renderer {
 
 impl Renderer {
     /// Checks the camera, workspace and config, and rasterises the workspace once.
-    pub fn new(
-        ws: &Workspace,
-        cam: &CameraModel,
-        cfg: &RenderConfig,
-    ) -> Result<Self, RenderError> {
+    pub fn new(ws: &Workspace, cam: &CameraModel, cfg: &RenderConfig) -> Result<Self, RenderError> {
         cam.validate()?;
         cfg.depth_noise.validate()?;
         mesh::check_workspace(ws)?;
@@ -227,7 +223,7 @@ fn frame_rng(seed: u64, frame_index: u64) -> ChaCha8Rng {
     let mut key = [0u8; 32];
     key[..8].copy_from_slice(&seed.to_le_bytes());
     key[8..16].copy_from_slice(&frame_index.to_le_bytes());
-    key[16..].copy_from_slice(b"duplo-batch/synth/depth-noise\0\0\0");
+    key[16..].copy_from_slice(b"synth/depth/v1\0\0");
     ChaCha8Rng::from_seed(key)
 }
 

@@ -158,7 +158,10 @@ impl FaceShade {
             let add = 255.0 * SPECULAR * s32;
             rgb = rgb.map(|c| c + add);
         }
-        (rgb.map(|c| c.clamp(0.0, 255.0).round() as u8), cos_incidence)
+        (
+            rgb.map(|c| c.clamp(0.0, 255.0).round() as u8),
+            cos_incidence,
+        )
     }
 }
 
@@ -228,13 +231,28 @@ fn bounding_rect(
     height: usize,
 ) -> Option<(usize, usize, usize, usize)> {
     let min_x = v[0].x.min(v[1].x).min(v[2].x).ceil().max(0.0);
-    let max_x = v[0].x.max(v[1].x).max(v[2].x).floor().min(width as f32 - 1.0);
+    let max_x = v[0]
+        .x
+        .max(v[1].x)
+        .max(v[2].x)
+        .floor()
+        .min(width as f32 - 1.0);
     let min_y = v[0].y.min(v[1].y).min(v[2].y).ceil().max(0.0);
-    let max_y = v[0].y.max(v[1].y).max(v[2].y).floor().min(height as f32 - 1.0);
+    let max_y = v[0]
+        .y
+        .max(v[1].y)
+        .max(v[2].y)
+        .floor()
+        .min(height as f32 - 1.0);
     if !(min_x <= max_x && min_y <= max_y) {
         return None;
     }
-    Some((min_x as usize, max_x as usize, min_y as usize, max_y as usize))
+    Some((
+        min_x as usize,
+        max_x as usize,
+        min_y as usize,
+        max_y as usize,
+    ))
 }
 
 #[cfg(test)]
