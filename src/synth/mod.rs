@@ -1,18 +1,27 @@
 //! Simulated runs with ground truth (`duplo-batch synth`): target spec → plan → simulated
 //! execution with injected faults → rendered RGB-D and robot state → an MCAP recording with
-//! the truth on `/gt/*` topics.
+//! the truth on `/gt/*` topics. Everything that makes a recording of an assembly run that
+//! never happened on a robot lives here.
 //!
 //! - [`layout`]: plates, loose bricks, staging area; [`actions`]: the executed plan;
 //! - [`execute`]: the state machine, motion and fault consequences on one clock;
 //! - [`fault`]: fault modes, `MODE@STEP[:MAG]`, drawn faults; [`profile`]: speeds and rates;
-//! - [`scene`], [`camera`], [`render`]: what the camera sees; [`record`]: the MCAP writer.
+//! - [`scene`]: the world as the camera sees it — the static [`scene::Workspace`] (table, two
+//!   baseplates) and, per frame, a [`scene::FrameScene`] (bricks, gripper, glare spots);
+//! - [`camera`]: the fixed RealSense-D435-like pinhole camera and its `CameraInfo` matrices;
+//! - [`render`]: a CPU z-buffer rasteriser producing aligned colour (rgb8) and depth (16UC1 mm)
+//!   with a D435-like depth noise model;
+//! - [`record`]: the CDR encoder and the MCAP recorder; [`recording`]: a run's topics;
+//! - [`run`]: one run from its inputs; [`campaign`]: many.
 
 pub mod actions;
+pub mod camera;
 pub mod error;
 pub mod execute;
 pub mod fault;
 pub mod layout;
 pub mod profile;
+pub mod render;
 pub mod run;
 pub mod scene;
 
