@@ -14,6 +14,7 @@
 //! | [`registry`] | a channel's schema or the shipped definitions → [`Decoder`] |
 //! | [`image`] | raw and compressed (JPEG, PNG, compressedDepth) images → [`Pixels`] |
 //! | [`typed`] | direct decoders for Image, CompressedImage, CameraInfo, JointState, TFMessage |
+//! | [`duplo`] | direct decoders for `duplo_msgs`: ExecutionEvent, BrickState(Array), FaultLabel |
 //! | [`error`] | [`DecodeError`] |
 //!
 //! ```
@@ -39,6 +40,7 @@
 //! offset of a failure — so the parser and decoders are written here (not built against
 //! those crates; the comparison is from their documentation and DEPENDENCIES.md).
 
+pub mod duplo;
 pub mod dynamic;
 pub mod error;
 pub mod image;
@@ -49,6 +51,7 @@ pub mod typed;
 pub mod value;
 mod wire;
 
+pub use duplo::{BrickState, BrickStateArray, ExecutionEvent, FaultLabel, Pose};
 pub use dynamic::Decoder;
 pub use error::DecodeError;
 pub use image::{ImageError, Pixels, compressed_pixels, raw_pixels};

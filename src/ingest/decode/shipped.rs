@@ -3,7 +3,10 @@
 const SHIPPED: &[(&str, &str)] = &[
     ("builtin_interfaces/msg/Duration", include_str!("../../../schemas/ros/builtin_interfaces/msg/Duration.msg")),
     ("builtin_interfaces/msg/Time", include_str!("../../../schemas/ros/builtin_interfaces/msg/Time.msg")),
+    ("duplo_msgs/msg/BrickState", include_str!("../../../schemas/ros/duplo_msgs/msg/BrickState.msg")),
+    ("duplo_msgs/msg/BrickStateArray", include_str!("../../../schemas/ros/duplo_msgs/msg/BrickStateArray.msg")),
     ("duplo_msgs/msg/ExecutionEvent", include_str!("../../../schemas/ros/duplo_msgs/msg/ExecutionEvent.msg")),
+    ("duplo_msgs/msg/FaultLabel", include_str!("../../../schemas/ros/duplo_msgs/msg/FaultLabel.msg")),
     ("geometry_msgs/msg/Accel", include_str!("../../../schemas/ros/geometry_msgs/msg/Accel.msg")),
     ("geometry_msgs/msg/AccelStamped", include_str!("../../../schemas/ros/geometry_msgs/msg/AccelStamped.msg")),
     ("geometry_msgs/msg/AccelWithCovariance", include_str!("../../../schemas/ros/geometry_msgs/msg/AccelWithCovariance.msg")),
