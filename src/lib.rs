@@ -4,7 +4,8 @@
 //! [`plan`] turns a target structure into a physically executable assembly order by
 //! Assembly-by-Disassembly; [`ingest`] reads recordings (MCAP, ROS 2 and ROS 1 bags) and
 //! decodes their messages; [`robot`] holds the arms' kinematics and the grippers; [`output`]
-//! writes Arrow/Parquet tables (`export`: one per topic of a recording).
+//! writes Arrow/Parquet tables (`export`: one per topic of a recording); [`synth`] records
+//! simulated runs as MCAP files.
 //!
 //! ```
 //! use duplo_batch::model::{Catalog, TargetSpec};
@@ -22,6 +23,7 @@ pub mod model;
 pub mod output;
 pub mod plan;
 pub mod robot;
+pub mod synth;
 
 /// The reference 7-brick structure (`datasets/structures/reference-7.yaml`), the embedded
 /// default of the main command.
