@@ -1,84 +1,63 @@
 //! Decoding speed of the message types the pipeline reads most: typed fast path vs the
 //! definition-driven value tree, on CDR bytes built here (7-joint JointState, 640x480 rgb8
-//! Image, a 10-transform TFMessage).
+//! Image, a 10-transform TFMessage), encoded by the synth recorder's CDR writer.
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use duplo_batch::ingest::decode::{
-    ChannelSchema, Image, JointState, Registry, TfMessage, TypedMessage, WireFormat,
+    ChannelSchema, Header, Image, JointState, Registry, TfMessage, TransformStamped, TypedMessage,
+    WireFormat,
 };
+use duplo_batch::synth::record::CdrEncode;
 
-/// A little-endian CDR writer, enough for these three types.
-struct Cdr(Vec<u8>);
+const STAMP_NS: i64 = 1_700_000_000_123_456_789;
 
-impl Cdr {
-    fn new() -> Self {
-        Cdr(vec![0, 1, 0, 0])
+fn header(frame: &str) -> Header {
+    Header {
+        stamp_nanos: STAMP_NS,
+        frame_id: frame.into(),
+        seq: None,
     }
-    fn align(&mut self, n: usize) {
-        while !(self.0.len() - 4).is_multiple_of(n) {
-            self.0.push(0);
-        }
-    }
-    fn u32(&mut self, v: u32) {
-        self.align(4);
-        self.0.extend(v.to_le_bytes());
-    }
-    fn f64(&mut self, v: f64) {
-        self.align(8);
-        self.0.extend(v.to_le_bytes());
-    }
-    fn string(&mut self, s: &str) {
-        self.u32(s.len() as u32 + 1);
-        self.0.extend(s.as_bytes());
-        self.0.push(0);
-    }
-    fn header(&mut self, frame: &str) {
-        self.u32(1_700_000_000);
-        self.u32(123_456_789);
-        self.string(frame);
-    }
+}
+
+/// CDR bytes from the synth recorder's encoder (`synth::record::cdr`).
+fn cdr(m: &impl CdrEncode) -> Vec<u8> {
+    m.to_cdr().expect("encodes")
 }
 
 fn joint_state() -> Vec<u8> {
-    let mut w = Cdr::new();
-    w.header("base");
-    w.u32(7);
-    for i in 0..7 {
-        w.string(&format!("panda_joint{i}"));
-    }
-    for _ in 0..3 {
-        w.u32(7);
-        for i in 0..7 {
-            w.f64(f64::from(i) * 0.1);
-        }
-    }
-    w.0
+    let values: Vec<f64> = (0..7).map(|i| f64::from(i) * 0.1).collect();
+    cdr(&JointState {
+        header: header("base"),
+        name: (0..7).map(|i| format!("panda_joint{i}")).collect(),
+        position: values.clone(),
+        velocity: values.clone(),
+        effort: values,
+    })
 }
 
 fn image() -> Vec<u8> {
-    let mut w = Cdr::new();
-    w.header("camera_color_optical_frame");
-    w.u32(480);
-    w.u32(640);
-    w.string("rgb8");
-    w.0.push(0);
-    w.u32(1920);
-    w.u32(640 * 480 * 3);
-    w.0.extend((0..640 * 480 * 3).map(|i| i as u8));
-    w.0
+    cdr(&Image {
+        header: header("camera_color_optical_frame"),
+        height: 480,
+        width: 640,
+        encoding: "rgb8".into(),
+        is_bigendian: false,
+        step: 1920,
+        data: (0..640 * 480 * 3).map(|i| i as u8).collect(),
+    })
 }
 
 fn tf() -> Vec<u8> {
-    let mut w = Cdr::new();
-    w.u32(10);
-    for i in 0..10 {
-        w.header("base");
-        w.string(&format!("link{i}"));
-        for v in [0.1, 0.2, 0.3, 0.0, 0.0, 0.0, 1.0] {
-            w.f64(v);
-        }
-    }
-    w.0
+    cdr(&TfMessage {
+        transforms: (0..10)
+            .map(|i| TransformStamped {
+                header: header("base"),
+                child_frame_id: format!("link{i}"),
+                translation: [0.1, 0.2, 0.3],
+                rotation: [0.0, 0.0, 0.0, 1.0],
+            })
+            .collect(),
+    })
 }
 
 fn bench(c: &mut Criterion) {

@@ -5,7 +5,7 @@
 //! - `DIR/bench-none.mcap`: uncompressed chunks.
 //!
 //! Topics (ROS 2 Humble types, `ros2msg` schemas with their `====` dependency blocks taken from
-//! `schemas/ros/`, CDR little-endian):
+//! `schemas/ros/`, CDR little-endian from the synth recorder's encoder, `synth::record::cdr`):
 //!
 //! | topic | type | rate |
 //! |---|---|---|
@@ -26,6 +26,8 @@ use std::io::BufWriter;
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
+use duplo_batch::ingest::decode::typed::{Header, Image, JointState, TfMessage, TransformStamped};
+use duplo_batch::synth::record::CdrEncode;
 use mcap::records::MessageHeader;
 use mcap::{Compression, WriteOptions, Writer};
 
@@ -56,55 +58,19 @@ const TF_FRAMES: [&str; 9] = [
     "panda_hand",
 ];
 
-/// A little-endian CDR (XCDR1) writer: encapsulation header, alignment relative to the body.
-struct Cdr(Vec<u8>);
+/// `std_msgs/Header` at `t_ns` in `frame`.
+fn header(t_ns: u64, frame: &str) -> Header {
+    Header {
+        // T0_NS + a run's length stays far below i64::MAX.
+        stamp_nanos: t_ns as i64,
+        frame_id: frame.into(),
+        seq: None,
+    }
+}
 
-impl Cdr {
-    fn with_capacity(n: usize) -> Self {
-        let mut v = Vec::with_capacity(n + 4);
-        v.extend([0, 1, 0, 0]);
-        Cdr(v)
-    }
-    fn align(&mut self, n: usize) {
-        let pad = (n - (self.0.len() - 4) % n) % n;
-        self.0.extend(std::iter::repeat_n(0, pad));
-    }
-    fn u8(&mut self, v: u8) {
-        self.0.push(v);
-    }
-    fn u32(&mut self, v: u32) {
-        self.align(4);
-        self.0.extend(v.to_le_bytes());
-    }
-    fn i32(&mut self, v: i32) {
-        self.align(4);
-        self.0.extend(v.to_le_bytes());
-    }
-    fn f64(&mut self, v: f64) {
-        self.align(8);
-        self.0.extend(v.to_le_bytes());
-    }
-    fn string(&mut self, s: &str) {
-        self.u32(s.len() as u32 + 1);
-        self.0.extend(s.as_bytes());
-        self.0.push(0);
-    }
-    fn f64_seq(&mut self, v: &[f64]) {
-        self.u32(v.len() as u32);
-        for &x in v {
-            self.f64(x);
-        }
-    }
-    fn bytes(&mut self, b: &[u8]) {
-        self.u32(b.len() as u32);
-        self.0.extend_from_slice(b);
-    }
-    /// `std_msgs/Header` (ROS 2): `builtin_interfaces/Time stamp`, `string frame_id`.
-    fn header(&mut self, t_ns: u64, frame: &str) {
-        self.i32((t_ns / 1_000_000_000) as i32);
-        self.u32((t_ns % 1_000_000_000) as u32);
-        self.string(frame);
-    }
+/// CDR bytes from the synth recorder's encoder (`synth::record::cdr`).
+fn cdr(m: &impl CdrEncode) -> Result<Vec<u8>> {
+    Ok(m.to_cdr()?)
 }
 
 /// xorshift64*: fast, seeded noise for the images.
@@ -119,16 +85,22 @@ impl Noise {
     }
 }
 
-fn image(t_ns: u64, frame: &str, encoding: &str, bytes_per_px: u32, data: &[u8]) -> Vec<u8> {
-    let mut w = Cdr::with_capacity(data.len() + 64);
-    w.header(t_ns, frame);
-    w.u32(HEIGHT);
-    w.u32(WIDTH);
-    w.string(encoding);
-    w.u8(0);
-    w.u32(WIDTH * bytes_per_px);
-    w.bytes(data);
-    w.0
+fn image(
+    t_ns: u64,
+    frame: &str,
+    encoding: &str,
+    bytes_per_px: u32,
+    data: &[u8],
+) -> Result<Vec<u8>> {
+    cdr(&Image {
+        header: header(t_ns, frame),
+        height: HEIGHT,
+        width: WIDTH,
+        encoding: encoding.into(),
+        is_bigendian: false,
+        step: WIDTH * bytes_per_px,
+        data: data.to_vec(),
+    })
 }
 
 /// rgb8: three gradients drifting with the frame index, plus 3 bits of noise per channel.
@@ -173,7 +145,7 @@ fn depth_pixels(f: u64, noise: &mut Noise, out: &mut Vec<u8>) {
     }
 }
 
-fn joint_state(t_ns: u64, k: u64) -> Vec<u8> {
+fn joint_state(t_ns: u64, k: u64) -> Result<Vec<u8>> {
     let s = k as f64 * 0.002;
     let mut position = [0.0; 7];
     let mut velocity = [0.0; 7];
@@ -184,34 +156,31 @@ fn joint_state(t_ns: u64, k: u64) -> Vec<u8> {
         velocity[j] = 0.5 * w * (w * s + j as f64).cos();
         effort[j] = 2.0 * (j as f64 + 1.0) * (0.7 * s).cos();
     }
-    let mut w = Cdr::with_capacity(256);
-    w.header(t_ns, "");
-    w.u32(JOINTS.len() as u32);
-    for name in JOINTS {
-        w.string(name);
-    }
-    w.f64_seq(&position);
-    w.f64_seq(&velocity);
-    w.f64_seq(&effort);
-    w.0
+    cdr(&JointState {
+        header: header(t_ns, ""),
+        name: JOINTS.iter().map(|j| (*j).to_owned()).collect(),
+        position: position.to_vec(),
+        velocity: velocity.to_vec(),
+        effort: effort.to_vec(),
+    })
 }
 
-fn tf_message(t_ns: u64, k: u64) -> Vec<u8> {
+fn tf_message(t_ns: u64, k: u64) -> Result<Vec<u8>> {
     let s = k as f64 * 0.002;
-    let mut w = Cdr::with_capacity(1024);
-    w.u32((TF_FRAMES.len() - 1) as u32);
-    for (i, pair) in TF_FRAMES.windows(2).enumerate() {
-        w.header(t_ns, pair[0]);
-        w.string(pair[1]);
-        let a = 0.5 * (0.3 * s + i as f64).sin();
-        for v in [0.0, 0.0, 0.1 + 0.05 * i as f64] {
-            w.f64(v);
-        }
-        for v in [0.0, 0.0, (a / 2.0).sin(), (a / 2.0).cos()] {
-            w.f64(v);
-        }
-    }
-    w.0
+    let transforms = TF_FRAMES
+        .windows(2)
+        .enumerate()
+        .map(|(i, pair)| {
+            let a = 0.5 * (0.3 * s + i as f64).sin();
+            TransformStamped {
+                header: header(t_ns, pair[0]),
+                child_frame_id: pair[1].into(),
+                translation: [0.0, 0.0, 0.1 + 0.05 * i as f64],
+                rotation: [0.0, 0.0, (a / 2.0).sin(), (a / 2.0).cos()],
+            }
+        })
+        .collect();
+    cdr(&TfMessage { transforms })
 }
 
 /// A `ros2msg` schema: the type's text, then each dependency after a `====` line and
@@ -343,13 +312,13 @@ fn main() -> Result<()> {
             rgb_pixels(frame, &mut noise, &mut rgb);
             depth_pixels(frame, &mut noise, &mut depth);
             let frame_id = "camera_color_optical_frame";
-            write(&mut outs, 0, tc, &image(tc, frame_id, "rgb8", 3, &rgb))?;
-            write(&mut outs, 1, tc, &image(tc, frame_id, "16UC1", 2, &depth))?;
+            write(&mut outs, 0, tc, &image(tc, frame_id, "rgb8", 3, &rgb)?)?;
+            write(&mut outs, 1, tc, &image(tc, frame_id, "16UC1", 2, &depth)?)?;
             frame += 1;
         }
-        write(&mut outs, 2, t, &joint_state(t, k))?;
+        write(&mut outs, 2, t, &joint_state(t, k)?)?;
         if k % TF_EVERY == 0 {
-            write(&mut outs, 3, t, &tf_message(t, k))?;
+            write(&mut outs, 3, t, &tf_message(t, k)?)?;
         }
     }
     for out in &mut outs {
