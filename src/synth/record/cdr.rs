@@ -9,12 +9,16 @@
 //! decoders (tests below) and, for whole recordings, through rosbags and mcap-ros2-support
 //! (`tests/synth_record_interop.rs`).
 //!
-//! Why hand-written: no maintained Rust crate writes ROS 2 CDR for these types without a DDS
-//! stack. Checked (see `../shared/DEPENDENCIES.md`): `re_cdr` (Rerun) decodes only, and does
-//! not handle the encapsulation header; `ros2_message` is little-endian-only and untested;
-//! the `ros2-interfaces-*` / `r2r` / `rclrs` families generate types against `rcl` and pull
-//! a whole DDS stack; `cdr` (serde, OMG CDR) does not know ROS 2's string and sequence
-//! conventions for these messages. The writer is 60 lines; the definitions are fixed.
+//! Why hand-written (nothing below was built here; from `../shared/DEPENDENCIES.md` and the
+//! crates' docs on docs.rs): no maintained Rust crate writes ROS 2 CDR for *dynamic* schemas
+//! without a DDS stack. `re_cdr` 0.1 (the version DEPENDENCIES.md pins with `re_ros_msg`
+//! =0.36.3) decodes and does not handle the encapsulation header; its later releases add a
+//! writer but sit with `re_ros_msg` releases that need rustc >= 1.96. `cdr` 0.2 and
+//! `cdr-encoding` 0.10 (RustDDS) are serde-based OMG CDR writers for *static* types: they
+//! would need serde derives on `ingest::decode::typed`'s structs (not ours to change) or a
+//! mirror struct per type, plus a check of ROS 2's string/bool conventions. `ros2_message` is
+//! little-endian-only and untested; `ros2-interfaces-*`, `r2r` and `rclrs` pull a DDS stack
+//! or a ROS 2 install. The writer below is ~100 lines and every type is round-trip tested.
 
 use crate::ingest::decode::typed::{
     CameraInfo, Header, Image, JointState, TfMessage, TransformStamped,
