@@ -5,7 +5,7 @@
 //! Assembly-by-Disassembly; [`ingest`] reads recordings (MCAP, ROS 2 and ROS 1 bags) and
 //! decodes their messages; [`robot`] holds the arms' kinematics and the grippers; [`output`]
 //! writes Arrow/Parquet tables (`export`: one per topic of a recording); [`synth`] makes
-//! simulated runs (scene, camera, RGB-D rendering).
+//! simulated runs with ground truth (plan, motion, faults, RGB-D rendering) as MCAP files.
 //!
 //! ```
 //! use duplo_batch::model::{Catalog, TargetSpec};

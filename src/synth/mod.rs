@@ -21,6 +21,7 @@ pub mod execute;
 pub mod fault;
 pub mod layout;
 pub mod profile;
+pub mod record;
 pub mod render;
 pub mod run;
 pub mod scene;
