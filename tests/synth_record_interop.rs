@@ -59,8 +59,9 @@ fn python() -> PathBuf {
     py
 }
 
-/// One recorded message of any type the synth writes.
+/// One recorded message of any type the synth writes (a test table: size does not matter).
 #[derive(Debug, Clone, PartialEq)]
+#[allow(clippy::large_enum_variant)]
 enum Msg {
     Image(Image),
     CameraInfo(CameraInfo),
@@ -185,7 +186,13 @@ fn entries() -> Vec<Entry> {
         msg: Msg::Tf(TfMessage {
             transforms: vec![
                 transform(T0, "base", "assembly_plate", 0.0, 0.0),
-                transform(T0, "base", CAMERA_FRAME, 0.8, 0.7071067811865476),
+                transform(
+                    T0,
+                    "base",
+                    CAMERA_FRAME,
+                    0.8,
+                    std::f64::consts::FRAC_1_SQRT_2,
+                ),
             ],
         }),
     }];
