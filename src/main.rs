@@ -12,6 +12,14 @@ use duplo_batch::ingest::{self, IngestError, OpenOptions, report::InspectReport}
 use duplo_batch::model::{Catalog, CatalogError, SpecError, TargetSpec};
 use duplo_batch::output::{self, ExportOptions, OutputError};
 use duplo_batch::plan::{self, GraspMode, PlanConfig, PlanReport, Stability};
+use duplo_batch::robot::RobotModel;
+use duplo_batch::synth::SynthError;
+use duplo_batch::synth::campaign::{CampaignConfig, run_campaign};
+use duplo_batch::synth::fault::Fault;
+use duplo_batch::synth::layout::initial_from_yaml;
+use duplo_batch::synth::profile::{CampaignProfile, MotionProfile};
+use duplo_batch::synth::recording::{Progress, RunSummary, synthesize};
+use duplo_batch::synth::run::{CameraSettings, RunConfig};
 
 #[derive(Parser)]
 #[command(
@@ -54,6 +62,129 @@ enum Command {
     /// Write target specs: random ones in the character of a benchmark tier, or one large
     /// structure of a family.
     Structures(StructuresArgs),
+    /// Simulate an assembly run (plan, motion, faults, RGB-D rendering) and record it as MCAP
+    /// with the ground truth on /gt/*; prints a summary read back through our reader.
+    Synth(SynthArgs),
+    /// A whole campaign of simulated runs over the tier structures, with the profile's robot
+    /// and fault rates, and a campaign.csv manifest.
+    SynthCampaign(CampaignArgs),
+}
+
+#[derive(clap::Args)]
+struct CameraArgs {
+    /// Image width in pixels.
+    #[arg(long, default_value_t = 640, value_parser = clap::value_parser!(u32).range(16..=4096))]
+    width: u32,
+    /// Image height in pixels.
+    #[arg(long, default_value_t = 480, value_parser = clap::value_parser!(u32).range(16..=4096))]
+    height: u32,
+    /// Camera rate in Hz.
+    #[arg(long, default_value_t = 15.0)]
+    rate: f64,
+    /// No specular highlights on the bricks.
+    #[arg(long)]
+    no_specular: bool,
+    /// Noise-free depth.
+    #[arg(long)]
+    no_depth_noise: bool,
+}
+
+impl CameraArgs {
+    fn settings(&self) -> CameraSettings {
+        CameraSettings {
+            width: self.width,
+            height: self.height,
+            rate_hz: self.rate,
+            specular: !self.no_specular,
+            depth_noise: !self.no_depth_noise,
+        }
+    }
+}
+
+#[derive(clap::Args)]
+struct SynthArgs {
+    /// Target spec (YAML). Default: the embedded reference 7-brick structure.
+    #[arg(long)]
+    spec: Option<PathBuf>,
+    /// Loose bricks' initial layout: a WorkBenchMark ground-truth file's `initial_blocks`.
+    /// Default: drawn (flat, at least 3 cm apart, random yaw, on the pick plate).
+    #[arg(long)]
+    initial: Option<PathBuf>,
+    #[arg(long, value_enum, default_value_t = RobotArg::Ur5)]
+    robot: RobotArg,
+    /// Execution speeds: `sim`, or the slower, safety-limited `real`.
+    #[arg(long, value_enum, default_value_t = ProfileArg::Sim)]
+    profile: ProfileArg,
+    #[command(flatten)]
+    camera: CameraArgs,
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Inject a fault: MODE@STEP[:MAG], STEP the 0-based index in the executed plan
+    /// (repeatable). Modes: off_center_closure, high_grasp_point, small_part_tilt,
+    /// accumulated_offset, grasp_slip, missed_grasp, incomplete_insertion, press_topple,
+    /// phantom_detection, timeout.
+    #[arg(long = "fault", value_name = "MODE@STEP[:MAG]")]
+    faults: Vec<String>,
+    /// Also draw faults at random with the rates of a campaign profile.
+    #[arg(long, value_enum)]
+    fault_rates: Option<CampaignProfileArg>,
+    /// The run stops at this time limit (s).
+    #[arg(long, default_value_t = 200.0)]
+    time_limit: f64,
+    /// Benchmark tier, recorded in the metadata.
+    #[arg(long)]
+    tier: Option<u32>,
+    /// Output MCAP file. Default: out/<spec name>.mcap.
+    #[arg(short, long)]
+    output: Option<PathBuf>,
+}
+
+#[derive(clap::Args)]
+struct CampaignArgs {
+    /// Robot, speeds and fault rates of the campaign.
+    #[arg(long, value_enum)]
+    profile: CampaignProfileArg,
+    /// Runs per tier (the first N structures of each tier folder).
+    #[arg(long, default_value_t = 5)]
+    per_tier: usize,
+    /// Folder with tier1..tier4 of target specs.
+    #[arg(long, default_value = "datasets/structures")]
+    structures: PathBuf,
+    #[command(flatten)]
+    camera: CameraArgs,
+    /// Seed of the first run (run k gets seed + k).
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Output folder.
+    #[arg(short, long)]
+    output: PathBuf,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum RobotArg {
+    Ur5,
+    Panda,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum ProfileArg {
+    Sim,
+    Real,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum CampaignProfileArg {
+    RealUr5,
+    SimPanda,
+}
+
+impl CampaignProfileArg {
+    fn profile(self) -> CampaignProfile {
+        match self {
+            CampaignProfileArg::RealUr5 => CampaignProfile::real_ur5(),
+            CampaignProfileArg::SimPanda => CampaignProfile::sim_panda(),
+        }
+    }
 }
 
 #[derive(clap::Args)]
@@ -219,10 +350,24 @@ fn exit_code(error: &anyhow::Error) -> u8 {
         e.is::<CatalogError>()
             || e.is::<SpecError>()
             || e.is::<IngestError>()
+            || e.downcast_ref::<SynthError>()
+                .is_some_and(SynthError::is_bad_input)
             || e.downcast_ref::<OutputError>()
                 .is_some_and(OutputError::is_bad_input)
     });
-    if bad_input { 2 } else { 1 }
+    let infeasible = error.chain().any(|e| {
+        matches!(
+            e.downcast_ref::<SynthError>(),
+            Some(SynthError::Infeasible { .. })
+        )
+    });
+    if bad_input {
+        2
+    } else if infeasible {
+        3
+    } else {
+        1
+    }
 }
 
 fn main() -> ExitCode {
@@ -244,6 +389,8 @@ fn run(cli: Cli) -> Result<ExitCode, Failure> {
         Command::Export(args) => cmd_export(&args),
         Command::Plan(args) => cmd_plan(&args, &catalog),
         Command::Structures(args) => cmd_structures(&args, &catalog),
+        Command::Synth(args) => cmd_synth(&args, &catalog, cli.quiet),
+        Command::SynthCampaign(args) => cmd_synth_campaign(&args, &catalog, cli.quiet),
     }
 }
 
@@ -541,5 +688,167 @@ fn cmd_structures(args: &StructuresArgs, catalog: &Catalog) -> Result<ExitCode, 
         write_atomically(&args.output.join(name), &spec.to_reference_yaml())?;
     }
     eprintln!("wrote {} specs to {}", named.len(), args.output.display());
+    Ok(ExitCode::SUCCESS)
+}
+
+/// A progress bar on stderr: hidden under `--quiet` and when stderr is not a terminal.
+struct Bar(indicatif::ProgressBar);
+
+impl Bar {
+    fn new(quiet: bool) -> Bar {
+        let bar = if quiet {
+            indicatif::ProgressBar::hidden()
+        } else {
+            indicatif::ProgressBar::with_draw_target(None, indicatif::ProgressDrawTarget::stderr())
+        };
+        Bar(bar)
+    }
+}
+
+impl Progress for Bar {
+    fn start(&self, total: u64, what: &str) {
+        self.0.reset();
+        self.0.set_length(total);
+        self.0.set_message(what.to_string());
+        if let Ok(style) = indicatif::ProgressStyle::with_template(
+            "{msg:>12} [{bar:40}] {pos}/{len} frames ({per_sec}, eta {eta})",
+        ) {
+            self.0.set_style(style.progress_chars("=> "));
+        }
+    }
+    fn advance(&self, n: u64) {
+        self.0.inc(n);
+    }
+    fn finish(&self) {
+        self.0.finish_and_clear();
+    }
+}
+
+fn synth_config(args: &SynthArgs, catalog: &Catalog) -> Result<RunConfig, Failure> {
+    let (spec, text, name) = match &args.spec {
+        Some(path) => {
+            let text = std::fs::read_to_string(path)
+                .with_context(|| format!("{}: cannot read", path.display()))?;
+            let spec = TargetSpec::from_yaml(&text, catalog)
+                .with_context(|| path.display().to_string())?;
+            let name = path
+                .file_stem()
+                .map(|s| s.to_string_lossy().into_owned())
+                .unwrap_or_else(|| "spec".into());
+            (spec, text, name)
+        }
+        None => (
+            TargetSpec::from_yaml(duplo_batch::REFERENCE_7_YAML, catalog)
+                .context("embedded reference-7.yaml")?,
+            duplo_batch::REFERENCE_7_YAML.to_string(),
+            "reference-7".to_string(),
+        ),
+    };
+    let mut config = RunConfig::new(spec, text, name);
+    config.robot = match args.robot {
+        RobotArg::Ur5 => RobotModel::Ur5,
+        RobotArg::Panda => RobotModel::Panda,
+    };
+    config.profile = match args.profile {
+        ProfileArg::Sim => MotionProfile::sim(),
+        ProfileArg::Real => MotionProfile::real(),
+    };
+    config.camera = args.camera.settings();
+    config.seed = args.seed;
+    config.tier = args.tier;
+    config.time_limit_s = args.time_limit;
+    config.faults = args
+        .faults
+        .iter()
+        .map(|f| Fault::parse(f))
+        .collect::<Result<_, _>>()?;
+    config.fault_rates = args
+        .fault_rates
+        .map(|p| p.profile().rates)
+        .unwrap_or_default();
+    if let Some(path) = &args.initial {
+        let text = std::fs::read_to_string(path)
+            .with_context(|| format!("{}: cannot read", path.display()))?;
+        config.initial = Some(initial_from_yaml(
+            &text,
+            &path.display().to_string(),
+            &config.spec,
+        )?);
+    }
+    Ok(config)
+}
+
+fn summary_line(s: &RunSummary) -> String {
+    let faults: Vec<String> = s
+        .faults
+        .iter()
+        .map(|f| format!("{}@{}:{}", f.mode, f.step, f.magnitude))
+        .collect();
+    format!(
+        "{}: {} steps, {:.1} s ({:.1} s manipulation), {} frames, {} joint states, {} events, faults [{}], {:.1} MB -> {}",
+        s.status,
+        s.steps,
+        s.duration_s,
+        s.manipulation_s,
+        s.frames,
+        s.joint_states,
+        s.events,
+        faults.join(", "),
+        s.bytes as f64 / 1e6,
+        s.path.display()
+    )
+}
+
+fn cmd_synth(args: &SynthArgs, catalog: &Catalog, quiet: bool) -> Result<ExitCode, Failure> {
+    let config = synth_config(args, catalog)?;
+    let output = args
+        .output
+        .clone()
+        .unwrap_or_else(|| PathBuf::from(format!("out/{}.mcap", config.spec_name)));
+    if let Some(dir) = output.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir)
+            .with_context(|| format!("{}: cannot create", dir.display()))?;
+    }
+    let started = std::time::Instant::now();
+    let summary = synthesize(&config, catalog, &output, &Bar::new(quiet))?;
+    let wall_s = started.elapsed().as_secs_f64();
+    sayln!("{} ({:.1} s to write)", summary_line(&summary), wall_s);
+    // Read it back: what any consumer of the recording sees.
+    let recording = ingest::open(&output, &OpenOptions { strict: true })?;
+    say!("{}", InspectReport::of(&recording).to_text());
+    Ok(ExitCode::SUCCESS)
+}
+
+fn cmd_synth_campaign(
+    args: &CampaignArgs,
+    catalog: &Catalog,
+    quiet: bool,
+) -> Result<ExitCode, Failure> {
+    let config = CampaignConfig {
+        profile: args.profile.profile(),
+        per_tier: args.per_tier,
+        structures: args.structures.clone(),
+        output: args.output.clone(),
+        camera: args.camera.settings(),
+        seed: args.seed,
+    };
+    std::fs::create_dir_all(&config.output)
+        .with_context(|| format!("{}: cannot create", config.output.display()))?;
+    let bar = Bar::new(quiet);
+    let announce = |k: usize, n: usize, name: &str| {
+        if !quiet {
+            eprintln!("run {}/{n}: {name}", k + 1);
+        }
+    };
+    let runs = run_campaign(&config, catalog, &announce, &bar)?;
+    for r in &runs {
+        sayln!("tier{} {:<14} {}", r.tier, r.spec, summary_line(&r.summary));
+    }
+    sayln!(
+        "{} runs ({} done) -> {}",
+        runs.len(),
+        runs.iter().filter(|r| r.summary.status == "done").count(),
+        config.output.join("campaign.csv").display()
+    );
     Ok(ExitCode::SUCCESS)
 }

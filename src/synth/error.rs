@@ -28,6 +28,20 @@ pub enum SynthError {
         #[source]
         source: RobotError,
     },
-    #[error("{path}: {message}")]
+    #[error("{}: {message}", path.display())]
     Io { path: PathBuf, message: String },
+    #[error(transparent)]
+    Render(#[from] super::render::RenderError),
+    #[error(transparent)]
+    Record(#[from] super::record::RecordError),
+}
+
+impl SynthError {
+    /// Whether the error is the user's input (exit code 2), not a failure of the run.
+    pub fn is_bad_input(&self) -> bool {
+        matches!(
+            self,
+            SynthError::Fault { .. } | SynthError::Initial { .. } | SynthError::Config(_)
+        )
+    }
 }

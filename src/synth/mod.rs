@@ -16,12 +16,14 @@
 
 pub mod actions;
 pub mod camera;
+pub mod campaign;
 pub mod error;
 pub mod execute;
 pub mod fault;
 pub mod layout;
 pub mod profile;
 pub mod record;
+pub mod recording;
 pub mod render;
 pub mod run;
 pub mod scene;

@@ -1,0 +1,567 @@
+//! From a simulated run to its MCAP recording: the workspace and camera the renderer draws,
+//! one scene per camera frame, and every topic of DESIGN.md written in log-time order —
+//! colour and aligned depth with their camera info, joint states, `/tf` (base → tool0 at the
+//! joint-state rate), `/tf_static`, `/assembly/event`, and the truth on `/gt/bricks` and
+//! `/gt/fault` — with the `target.yaml` attachment and the `duplo` metadata record.
+//!
+//! Frames are rendered in batches on the rayon pool while the recorder compresses the previous
+//! batch, so memory holds a batch, not the run.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use nalgebra::Isometry3;
+
+use crate::ingest::decode::duplo::{BrickState, BrickStateArray, ExecutionEvent, FaultLabel, Pose};
+use crate::ingest::decode::typed::{
+    CameraInfo, Header, Image, JointState, RegionOfInterest, TfMessage, TransformStamped,
+};
+use crate::model::{Catalog, TargetSpec};
+
+use super::SynthError;
+use super::camera::CameraModel;
+use super::execute::{FrameRow, JointRow, RunStatus, Timeline};
+use super::fault::Fault;
+use super::layout::{Layout, WORKSPACE_CENTRE_M};
+use super::record::{PipelinedRecorder, Recorder, RecorderOptions};
+use super::render::{DepthNoise, RenderConfig, Renderer, RgbdFrame};
+use super::run::{GENERATOR_VERSION, RunConfig, Simulation, simulate};
+use super::scene::{BrickView, FrameScene, Glare, GripperView, Plate, Table, Workspace};
+
+/// Topics (DESIGN.md defaults).
+pub mod topics {
+    pub const COLOR: &str = "/camera/color/image_raw";
+    pub const COLOR_INFO: &str = "/camera/color/camera_info";
+    pub const DEPTH: &str = "/camera/aligned_depth_to_color/image_raw";
+    pub const DEPTH_INFO: &str = "/camera/aligned_depth_to_color/camera_info";
+    pub const JOINT_STATES: &str = "/joint_states";
+    pub const TF: &str = "/tf";
+    pub const TF_STATIC: &str = "/tf_static";
+    pub const EVENT: &str = "/assembly/event";
+    pub const GT_BRICKS: &str = "/gt/bricks";
+    pub const GT_FAULT: &str = "/gt/fault";
+}
+
+/// Frame names (DESIGN.md).
+pub mod frames {
+    pub const BASE: &str = "base";
+    pub const TOOL0: &str = "tool0";
+    pub const CAMERA: &str = "camera_color_optical_frame";
+    pub const ASSEMBLY_PLATE: &str = "assembly_plate";
+    pub const PICK_PLATE: &str = "pick_plate";
+}
+
+/// Frames rendered per batch.
+const RENDER_BATCH: usize = 16;
+/// Messages queued for the writer thread (about two batches of frames).
+const WRITER_QUEUE: usize = 256;
+/// Glare spot radius (a 2x2 brick's half width).
+const GLARE_RADIUS_M: f64 = 0.016;
+/// Camera tilt from the vertical, towards +x (the side away from the robot).
+const CAMERA_TILT_RAD: f64 = 0.45;
+
+/// Told how far a long job is.
+pub trait Progress: Sync {
+    fn start(&self, _total: u64, _what: &str) {}
+    fn advance(&self, _n: u64) {}
+    fn finish(&self) {}
+}
+
+/// No progress shown.
+pub struct NoProgress;
+impl Progress for NoProgress {}
+
+/// What a written run was.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunSummary {
+    pub path: PathBuf,
+    /// `done`, or `failed: <reason>`.
+    pub status: String,
+    pub duration_s: f64,
+    pub manipulation_s: f64,
+    /// Steps of the executed plan.
+    pub steps: usize,
+    pub frames: usize,
+    pub joint_states: usize,
+    pub events: usize,
+    pub faults: Vec<Fault>,
+    pub bytes: u64,
+}
+
+/// The table, plates and studs the renderer draws for a layout.
+pub fn workspace(layout: &Layout) -> Workspace {
+    let plate = |base_from_plate: Isometry3<f64>, grid: &super::layout::PlateGrid, rgb| Plate {
+        base_from_plate,
+        studs: grid.studs,
+        grid_origin_m: grid.grid_origin_m,
+        stud_pitch_m: layout.pitch_m,
+        rgb,
+    };
+    Workspace {
+        table: Table {
+            top_z_m: 0.0,
+            center_m: WORKSPACE_CENTRE_M,
+            half_extent_m: [0.75, 0.75],
+            rgb: super::scene::colors::TABLE_WOOD,
+        },
+        assembly_plate: plate(
+            layout.base_from_assembly_plate,
+            &layout.assembly_grid,
+            super::scene::colors::PLATE_GREEN,
+        ),
+        pick_plate: plate(
+            layout.base_from_pick_plate,
+            &layout.pick_grid,
+            super::scene::colors::PLATE_GREY,
+        ),
+    }
+}
+
+/// The plates' corners in `base`.
+fn plate_corners(layout: &Layout) -> Vec<[f64; 3]> {
+    let mut out = Vec::new();
+    for (pose, grid) in [
+        (layout.base_from_assembly_plate, layout.assembly_grid),
+        (layout.base_from_pick_plate, layout.pick_grid),
+    ] {
+        for (i, j) in [(0, 0), (1, 0), (0, 1), (1, 1)] {
+            let x = grid.grid_origin_m[0] + (i * grid.studs[0]) as f64 * layout.pitch_m;
+            let y = grid.grid_origin_m[1] + (j * grid.studs[1]) as f64 * layout.pitch_m;
+            let p = pose * nalgebra::Point3::new(x, y, 0.0);
+            out.push([p.x, p.y, p.z]);
+        }
+    }
+    out
+}
+
+/// A fixed camera over the workspace: looking at the plates' centre from above and beyond
+/// (tilted [`CAMERA_TILT_RAD`] from the vertical), far enough that both plates fill the view
+/// with a margin.
+pub fn camera(
+    layout: &Layout,
+    width: u32,
+    height: u32,
+    rate_hz: f64,
+) -> Result<CameraModel, SynthError> {
+    let corners = plate_corners(layout);
+    let (mut lo, mut hi) = ([f64::MAX; 2], [f64::MIN; 2]);
+    for c in &corners {
+        for a in 0..2 {
+            lo[a] = lo[a].min(c[a]);
+            hi[a] = hi[a].max(c[a]);
+        }
+    }
+    let centre = [(lo[0] + hi[0]) / 2.0, (lo[1] + hi[1]) / 2.0, 0.0];
+    let probe = CameraModel::d435(width, height, rate_hz, Isometry3::identity())?;
+    let half_fov_x = (probe.cx / probe.fx).atan();
+    let half_fov_y = (probe.cy / probe.fy).atan();
+    // Image x runs along base y, image y along base x (foreshortened by the tilt).
+    let need_x = ((hi[1] - lo[1]) / 2.0 + 0.06) / half_fov_x.tan();
+    let need_y = ((hi[0] - lo[0]) / 2.0 * CAMERA_TILT_RAD.cos() + 0.06) / half_fov_y.tan();
+    let distance = need_x.max(need_y).max(0.55);
+    let eye = [
+        centre[0] + distance * CAMERA_TILT_RAD.sin(),
+        centre[1],
+        distance * CAMERA_TILT_RAD.cos(),
+    ];
+    Ok(CameraModel::d435(
+        width,
+        height,
+        rate_hz,
+        CameraModel::look_at(eye, centre),
+    )?)
+}
+
+/// The scene of one frame: every brick where it is, the gripper, any glare.
+fn frame_scene(
+    frame: &FrameRow,
+    spec: &TargetSpec,
+    catalog: &Catalog,
+    gripper: crate::robot::GripperModel,
+) -> FrameScene {
+    let bricks = frame
+        .bricks
+        .iter()
+        .zip(&spec.bricks)
+        .map(|(b, s)| BrickView {
+            studs: s.studs,
+            stud_pitch_m: spec.stud_pitch_m,
+            height_m: s.height_m,
+            rgb: catalog
+                .palette
+                .get(&s.color)
+                .copied()
+                .unwrap_or([200, 200, 200]),
+            base_from_body: b.base_from_body,
+        })
+        .collect();
+    FrameScene {
+        bricks,
+        gripper: Some(GripperView {
+            model: gripper,
+            base_from_tcp: frame.base_from_tcp,
+            opening_m: frame.opening_m,
+        }),
+        glare: frame
+            .glare
+            .iter()
+            .map(|&p| Glare {
+                base_point_m: p,
+                radius_m: GLARE_RADIUS_M,
+            })
+            .collect(),
+    }
+}
+
+fn header(t_ns: i64, frame_id: &str) -> Header {
+    Header {
+        stamp_nanos: t_ns,
+        frame_id: frame_id.to_string(),
+        seq: None,
+    }
+}
+
+fn pose_of(p: &Isometry3<f64>) -> Pose {
+    let q = p.rotation.coords;
+    Pose {
+        position: [p.translation.x, p.translation.y, p.translation.z],
+        orientation: [q.x, q.y, q.z, q.w],
+    }
+}
+
+fn transform(t_ns: i64, parent: &str, child: &str, p: &Isometry3<f64>) -> TransformStamped {
+    let pose = pose_of(p);
+    TransformStamped {
+        header: header(t_ns, parent),
+        child_frame_id: child.to_string(),
+        translation: pose.position,
+        rotation: pose.orientation,
+    }
+}
+
+fn camera_info(t_ns: i64, cam: &CameraModel) -> CameraInfo {
+    CameraInfo {
+        header: header(t_ns, frames::CAMERA),
+        height: cam.height,
+        width: cam.width,
+        distortion_model: cam.distortion_model().to_string(),
+        d: cam.d().to_vec(),
+        k: cam.k(),
+        r: [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0],
+        p: cam.p(),
+        binning_x: 0,
+        binning_y: 0,
+        roi: RegionOfInterest {
+            x_offset: 0,
+            y_offset: 0,
+            height: 0,
+            width: 0,
+            do_rectify: false,
+        },
+    }
+}
+
+fn color_image(t_ns: i64, f: RgbdFrame) -> (Image, Image) {
+    let depth: Vec<u8> = f.depth_mm.iter().flat_map(|d| d.to_le_bytes()).collect();
+    (
+        Image {
+            header: header(t_ns, frames::CAMERA),
+            height: f.height,
+            width: f.width,
+            encoding: "rgb8".into(),
+            is_bigendian: false,
+            step: 3 * f.width,
+            data: f.rgb,
+        },
+        Image {
+            header: header(t_ns, frames::CAMERA),
+            height: f.height,
+            width: f.width,
+            encoding: "16UC1".into(),
+            is_bigendian: false,
+            step: 2 * f.width,
+            data: depth,
+        },
+    )
+}
+
+fn joint_state(row: &JointRow, prev: Option<&JointRow>, names: &[String]) -> JointState {
+    let velocity = match prev {
+        Some(p) => {
+            let dt = (row.t_ns - p.t_ns) as f64 / 1e9;
+            row.position
+                .iter()
+                .zip(&p.position)
+                .map(|(a, b)| if dt > 0.0 { (a - b) / dt } else { 0.0 })
+                .collect()
+        }
+        None => vec![0.0; row.position.len()],
+    };
+    JointState {
+        header: header(row.t_ns, ""),
+        name: names.to_vec(),
+        position: row.position.clone(),
+        velocity,
+        effort: Vec::new(),
+    }
+}
+
+fn gt_bricks(frame: &FrameRow, spec: &TargetSpec) -> BrickStateArray {
+    BrickStateArray {
+        header: header(frame.t_ns, frames::BASE),
+        bricks: frame
+            .bricks
+            .iter()
+            .zip(&spec.bricks)
+            .map(|(b, s)| BrickState {
+                name: s.name.clone(),
+                brick_type: s.type_name.clone(),
+                color: s.color.clone(),
+                pose: pose_of(&b.base_from_body),
+                attached_to: b.attached.name().to_string(),
+            })
+            .collect(),
+    }
+}
+
+/// The `duplo` metadata record.
+fn metadata(config: &RunConfig, sim: &Simulation) -> BTreeMap<String, String> {
+    let faults: Vec<String> = sim
+        .faults
+        .iter()
+        .map(|f| format!("{}@{}:{}", f.mode, f.step, f.magnitude))
+        .collect();
+    let mut m = BTreeMap::new();
+    m.insert("robot".into(), config.robot.name().into());
+    m.insert(
+        "tier".into(),
+        config.tier.map(|t| t.to_string()).unwrap_or_default(),
+    );
+    m.insert("profile".into(), config.profile.name.into());
+    m.insert("seed".into(), config.seed.to_string());
+    m.insert("spec".into(), config.spec_name.clone());
+    m.insert("faults".into(), faults.join(" "));
+    m.insert(
+        "generator".into(),
+        format!("duplo-batch synth {GENERATOR_VERSION}"),
+    );
+    m.insert(
+        "camera".into(),
+        format!(
+            "{}x{}@{}Hz",
+            config.camera.width, config.camera.height, config.camera.rate_hz
+        ),
+    );
+    m.insert("status".into(), status_text(&sim.timeline.status));
+    m
+}
+
+fn status_text(status: &RunStatus) -> String {
+    match status {
+        RunStatus::Done => "done".into(),
+        RunStatus::Failed(d) => format!("failed: {d}"),
+    }
+}
+
+/// A message of the merged stream, in log-time order.
+#[derive(Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
+enum Item {
+    Joint(usize),
+    Frame(usize),
+    Event(usize),
+    Fault(usize),
+}
+
+fn merged_order(t: &Timeline) -> Vec<(i64, Item)> {
+    let mut items: Vec<(i64, Item)> =
+        Vec::with_capacity(t.joints.len() + t.frames.len() + t.events.len());
+    items.extend(
+        t.faults
+            .iter()
+            .enumerate()
+            .map(|(i, f)| (f.t_ns, Item::Fault(i))),
+    );
+    items.extend(
+        t.events
+            .iter()
+            .enumerate()
+            .map(|(i, e)| (e.t_ns, Item::Event(i))),
+    );
+    items.extend(
+        t.joints
+            .iter()
+            .enumerate()
+            .map(|(i, j)| (j.t_ns, Item::Joint(i))),
+    );
+    items.extend(
+        t.frames
+            .iter()
+            .enumerate()
+            .map(|(i, f)| (f.t_ns, Item::Frame(i))),
+    );
+    items.sort_by_key(|&(t, item)| (t, item));
+    items
+}
+
+/// Writes a simulated run as MCAP at `path`.
+pub fn write_recording(
+    config: &RunConfig,
+    sim: &Simulation,
+    catalog: &Catalog,
+    path: &Path,
+    progress: &dyn Progress,
+) -> Result<RunSummary, SynthError> {
+    let t = &sim.timeline;
+    let cam = camera(
+        &sim.layout,
+        config.camera.width,
+        config.camera.height,
+        config.camera.rate_hz,
+    )?;
+    let ws = workspace(&sim.layout);
+    let render_cfg = RenderConfig {
+        specular: config.camera.specular,
+        depth_noise: if config.camera.depth_noise {
+            DepthNoise::default()
+        } else {
+            DepthNoise::off()
+        },
+        seed: config.seed,
+    };
+    let renderer = Renderer::new(&ws, &cam, &render_cfg)?;
+    let gripper = config.robot.gripper();
+    let mut rec = PipelinedRecorder::spawn(
+        Recorder::create(path, &RecorderOptions::default())?,
+        WRITER_QUEUE,
+    )?;
+    rec.attachment(
+        "target.yaml",
+        "application/yaml",
+        t.start_ns,
+        config.spec_yaml.as_bytes(),
+    )?;
+    rec.metadata("duplo", &metadata(config, sim))?;
+    let statics = TfMessage {
+        transforms: vec![
+            transform(
+                t.start_ns,
+                frames::BASE,
+                frames::CAMERA,
+                &cam.base_from_optical,
+            ),
+            transform(
+                t.start_ns,
+                frames::BASE,
+                frames::ASSEMBLY_PLATE,
+                &sim.layout.base_from_assembly_plate,
+            ),
+            transform(
+                t.start_ns,
+                frames::BASE,
+                frames::PICK_PLATE,
+                &sim.layout.base_from_pick_plate,
+            ),
+        ],
+    };
+    rec.write(topics::TF_STATIC, t.start_ns, &statics)?;
+    progress.start(t.frames.len() as u64, "rendering");
+    let mut rendered: std::collections::VecDeque<RgbdFrame> = Default::default();
+    let mut next_to_render = 0usize;
+    for (t_ns, item) in merged_order(t) {
+        match item {
+            Item::Joint(i) => {
+                let row = &t.joints[i];
+                let prev = i.checked_sub(1).map(|p| &t.joints[p]);
+                rec.write(
+                    topics::JOINT_STATES,
+                    t_ns,
+                    &joint_state(row, prev, &t.joint_names),
+                )?;
+                let tf = TfMessage {
+                    transforms: vec![transform(
+                        t_ns,
+                        frames::BASE,
+                        frames::TOOL0,
+                        &row.base_from_tool0,
+                    )],
+                };
+                rec.write(topics::TF, t_ns, &tf)?;
+            }
+            Item::Frame(i) => {
+                if rendered.is_empty() {
+                    let end = (next_to_render + RENDER_BATCH).min(t.frames.len());
+                    let scenes: Vec<FrameScene> = t.frames[next_to_render..end]
+                        .iter()
+                        .map(|f| frame_scene(f, &config.spec, catalog, gripper))
+                        .collect();
+                    rendered.extend(renderer.render_many(&scenes, next_to_render as u64)?);
+                    next_to_render = end;
+                }
+                let Some(frame) = rendered.pop_front() else {
+                    return Err(SynthError::Config(format!("frame {i} was not rendered")));
+                };
+                let (color, depth) = color_image(t_ns, frame);
+                rec.write(topics::COLOR, t_ns, &color)?;
+                rec.write(topics::COLOR_INFO, t_ns, &camera_info(t_ns, &cam))?;
+                rec.write(topics::DEPTH, t_ns, &depth)?;
+                rec.write(topics::DEPTH_INFO, t_ns, &camera_info(t_ns, &cam))?;
+                rec.write(
+                    topics::GT_BRICKS,
+                    t_ns,
+                    &gt_bricks(&t.frames[i], &config.spec),
+                )?;
+                progress.advance(1);
+            }
+            Item::Event(i) => {
+                let e = &t.events[i];
+                let msg = ExecutionEvent {
+                    stamp_nanos: e.t_ns,
+                    step: e.step,
+                    brick: e.brick.clone(),
+                    state: e.state.to_string(),
+                    attempt: e.attempt,
+                    result: e.result.to_string(),
+                    detail: e.detail.clone(),
+                };
+                rec.write(topics::EVENT, t_ns, &msg)?;
+            }
+            Item::Fault(i) => {
+                let f = &t.faults[i];
+                let msg = FaultLabel {
+                    stamp_nanos: f.t_ns,
+                    step: f.step,
+                    brick: f.brick.clone(),
+                    mode: f.mode.name().to_string(),
+                    magnitude: f.magnitude,
+                    detail: f.detail.clone(),
+                };
+                rec.write(topics::GT_FAULT, t_ns, &msg)?;
+            }
+        }
+    }
+    let written = rec.finish()?;
+    progress.finish();
+    Ok(RunSummary {
+        path: path.to_path_buf(),
+        status: status_text(&t.status),
+        duration_s: (t.end_ns - t.start_ns) as f64 / 1e9,
+        manipulation_s: t.manipulation_s,
+        steps: sim.actions.len(),
+        frames: t.frames.len(),
+        joint_states: t.joints.len(),
+        events: t.events.len(),
+        faults: sim.faults.clone(),
+        bytes: written.bytes,
+    })
+}
+
+/// Simulates and writes one run.
+pub fn synthesize(
+    config: &RunConfig,
+    catalog: &Catalog,
+    path: &Path,
+    progress: &dyn Progress,
+) -> Result<RunSummary, SynthError> {
+    let sim = simulate(config, catalog)?;
+    write_recording(config, &sim, catalog, path, progress)
+}
