@@ -134,6 +134,9 @@ struct SynthArgs {
     /// Benchmark tier, recorded in the metadata.
     #[arg(long)]
     tier: Option<u32>,
+    /// zstd level of the chunks (1 is fastest; higher levels make smaller files, slower).
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(i32).range(1..=22))]
+    zstd_level: i32,
     /// Output MCAP file. Default: out/<spec name>.mcap.
     #[arg(short, long)]
     output: Option<PathBuf>,
@@ -757,6 +760,7 @@ fn synth_config(args: &SynthArgs, catalog: &Catalog) -> Result<RunConfig, Failur
     config.seed = args.seed;
     config.tier = args.tier;
     config.time_limit_s = args.time_limit;
+    config.zstd_level = args.zstd_level;
     config.faults = args
         .faults
         .iter()

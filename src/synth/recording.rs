@@ -431,7 +431,13 @@ pub fn write_recording(
     let renderer = Renderer::new(&ws, &cam, &render_cfg)?;
     let gripper = config.robot.gripper();
     let mut rec = PipelinedRecorder::spawn(
-        Recorder::create(path, &RecorderOptions::default())?,
+        Recorder::create(
+            path,
+            &RecorderOptions {
+                zstd_level: config.zstd_level,
+                ..RecorderOptions::default()
+            },
+        )?,
         WRITER_QUEUE,
     )?;
     rec.attachment(

@@ -69,6 +69,8 @@ pub struct RunConfig {
     pub time_limit_s: f64,
     pub start_ns: i64,
     pub plan: PlanConfig,
+    /// zstd level of the recording's chunks (1: fastest; the fixtures use more).
+    pub zstd_level: i32,
 }
 
 impl RunConfig {
@@ -89,6 +91,7 @@ impl RunConfig {
             time_limit_s: DEFAULT_TIME_LIMIT_S,
             start_ns: DEFAULT_START_NS,
             plan: PlanConfig::default(),
+            zstd_level: 1,
         }
     }
 }
