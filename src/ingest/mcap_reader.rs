@@ -23,15 +23,17 @@ use std::collections::{BTreeMap, BTreeSet};
 use std::io::{Cursor, Read, Seek};
 use std::path::{Path, PathBuf};
 use std::rc::Rc;
+use std::sync::Arc;
 
 use mcap::records::{ChunkHeader, Record, op};
 use mcap::sans_io::{SummaryReadEvent, SummaryReader, SummaryReaderOptions};
 
 use super::compression::{DecompressError, decompress};
 use super::error::{IngestError, Warnings};
+use super::prefetch::{Prefetch, default_window};
 use super::recording::{
-    Attachment, Channel, ChannelTally, ChunkSpan, MetadataRecord, RawMessage, ReadFilter, Schema,
-    Segment, SegmentIter, map_file, time_ns,
+    Attachment, Channel, ChannelTally, ChunkSpan, MetadataRecord, Msg, Payload, ReadFilter, Schema,
+    Segment, SegmentIter, SharedBuf, map_file, time_ns,
 };
 
 /// The 8 bytes that open (and close) every MCAP file.
@@ -439,7 +441,8 @@ pub(crate) struct McapContents {
 /// An open MCAP file: the map, the chunks and the channel ids.
 pub(crate) struct McapSource {
     path: PathBuf,
-    map: memmap2::Mmap,
+    /// Shared with the decompression jobs on the rayon pool and with the messages lent out.
+    map: Arc<memmap2::Mmap>,
     strict: bool,
     chunks: Vec<ChunkSpan>,
     loose: Vec<LooseMessage>,
@@ -903,7 +906,7 @@ impl McapSource {
         contents.warnings = early;
         let source = McapSource {
             path: path.to_path_buf(),
-            map,
+            map: Arc::new(map),
             strict,
             chunks,
             loose,
@@ -914,6 +917,11 @@ impl McapSource {
     }
 
     /// The segments to merge for `filter`; `selected[i]` says whether channel `i` is read.
+    ///
+    /// The chunks are decompressed and CRC-checked ahead on the rayon pool, in the order the
+    /// merge loads them (by start time, then offset), a bounded window at a time
+    /// ([`super::prefetch`]); their messages are still handed out in log-time order, with the
+    /// same warnings and errors, at the same points, as a one-thread read.
     pub(crate) fn segments<'a>(
         &'a self,
         selected: &Rc<[bool]>,
@@ -926,14 +934,31 @@ impl McapSource {
                 .and_then(|id| self.channel_index.get(&id))
                 .is_some_and(|&i| selected.get(i).copied().unwrap_or(false))
         };
-        for chunk in self.chunks.iter().filter(|c| c.wanted(filter, is_selected)) {
+        let mut wanted: Vec<&ChunkSpan> = self
+            .chunks
+            .iter()
+            .filter(|c| c.wanted(filter, is_selected))
+            .collect();
+        wanted.sort_by_key(|c| (c.start_ns, c.offset));
+        let plan = wanted.iter().map(|c| c.offset).collect();
+        let (path, map) = (self.path.clone(), Arc::clone(&self.map));
+        let prefetch = Rc::new(Prefetch::new(
+            move |offset| prepare_chunk(&path, &map, offset),
+            plan,
+            default_window(),
+        ));
+        for chunk in wanted {
             let offset = chunk.offset;
             let filter = filter.clone();
             let selected = Rc::clone(selected);
+            let prefetch = Rc::clone(&prefetch);
             out.push(Segment {
                 start_ns: chunk.start_ns,
                 order: offset,
-                load: Box::new(move |w| self.load_chunk(offset, &selected, &filter, w)),
+                load: Box::new(move |w| {
+                    let prepared = prefetch.take(offset);
+                    self.load_chunk(offset, prepared, &selected, &filter, w)
+                }),
             });
         }
         if let Some(first) = self.loose.first() {
@@ -951,52 +976,48 @@ impl McapSource {
     fn message(
         &self,
         header: &mcap::records::MessageHeader,
-        data: &[u8],
+        data: Payload,
         selected: &[bool],
         filter: &ReadFilter,
-    ) -> Option<RawMessage> {
+    ) -> Option<Msg> {
         let channel = *self.channel_index.get(&header.channel_id)?;
         let t = time_ns(header.log_time);
         if !selected.get(channel).copied().unwrap_or(false) || !filter.contains_time(t) {
             return None;
         }
-        Some(RawMessage {
+        Some(Msg {
             channel,
             log_time_ns: t,
             publish_time_ns: time_ns(header.publish_time),
             sequence: header.sequence,
-            data: data.to_vec(),
+            data,
         })
     }
 
+    /// The messages of the chunk at `offset`, from what [`prepare_chunk`] made of it.
     fn load_chunk<'a>(
         &'a self,
         offset: u64,
+        prepared: Result<Option<ChunkBytes>, IngestError>,
         selected: &[bool],
         filter: &ReadFilter,
         warnings: &mut Warnings,
     ) -> Result<SegmentIter<'a>, IngestError> {
         let path = self.path.as_path();
         let empty = || Ok(Box::new(std::iter::empty()) as SegmentIter<'a>);
-        let (header, data) = match record_at(path, &self.map, offset, op::CHUNK) {
-            Ok(Record::Chunk { header, data }) => (header, data),
-            Ok(_) => return empty(),
+        let chunk = match prepared {
+            Ok(Some(c)) => c,
+            Ok(None) => return empty(),
             Err(e) => {
                 warnings.skip_or_fail(self.strict, e, "chunk skipped")?;
                 return empty();
             }
         };
-        let content = match chunk_content(path, offset, &header, data) {
-            Ok(c) => c,
-            Err(e) => {
-                warnings.skip_or_fail(self.strict, e, "chunk skipped")?;
-                return empty();
-            }
-        };
+        let content = chunk.bytes();
         let mut messages = Vec::new();
         let mut pos = 0;
         loop {
-            match next_range(&content, pos) {
+            match next_range(content, pos) {
                 Ok(Some((op, start, end))) => {
                     pos = end;
                     if op != op::MESSAGE {
@@ -1004,7 +1025,8 @@ impl McapSource {
                     }
                     match parse_at(path, offset, op, &content[start..end]) {
                         Ok(Record::Message { header, data }) => {
-                            messages.extend(self.message(&header, &data, selected, filter))
+                            let payload = chunk.payload(content, data);
+                            messages.extend(self.message(&header, payload, selected, filter))
                         }
                         Ok(_) => {}
                         Err(e) => warnings.skip_or_fail(self.strict, e, "message skipped")?,
@@ -1034,13 +1056,88 @@ impl McapSource {
                 .filter(move |m| filter.contains_time(m.log_time_ns))
                 .filter_map(
                     move |m| match record_at(path, &self.map, m.offset, op::MESSAGE) {
-                        Ok(Record::Message { header, data }) => self
-                            .message(&header, &data, &selected, &ReadFilter::all())
-                            .map(Ok),
+                        Ok(Record::Message { header, data }) => {
+                            let whole = ChunkBytes::whole_map(&self.map);
+                            let payload = whole.payload(whole.bytes(), data);
+                            self.message(&header, payload, &selected, &ReadFilter::all())
+                                .map(Ok)
+                        }
                         Ok(_) => None,
                         Err(e) => Some(Err(e)),
                     },
                 ),
         )
+    }
+}
+
+/// The records of a chunk, decompressed and CRC-checked: a range of a buffer that the chunk's
+/// messages share (the decompressed chunk, or the file map for an uncompressed chunk).
+pub(crate) struct ChunkBytes {
+    buf: SharedBuf,
+    start: usize,
+    end: usize,
+}
+
+impl ChunkBytes {
+    fn whole_map(map: &Arc<memmap2::Mmap>) -> Self {
+        ChunkBytes {
+            start: 0,
+            end: map.len(),
+            buf: Arc::clone(map) as SharedBuf,
+        }
+    }
+
+    fn bytes(&self) -> &[u8] {
+        &(*self.buf).as_ref()[self.start..self.end]
+    }
+
+    /// The payload for `data`, a slice that parsing `content` (= [`ChunkBytes::bytes`]) gave:
+    /// a range of the shared buffer, no copy.
+    fn payload(&self, content: &[u8], data: Cow<'_, [u8]>) -> Payload {
+        match data {
+            Cow::Borrowed(d) => {
+                let at = (d.as_ptr() as usize).wrapping_sub(content.as_ptr() as usize);
+                match at.checked_add(d.len()) {
+                    Some(end) if end <= content.len() => Payload::Shared {
+                        buf: Arc::clone(&self.buf),
+                        start: self.start + at,
+                        end: self.start + end,
+                    },
+                    _ => Payload::Owned(d.to_vec()),
+                }
+            }
+            Cow::Owned(v) => Payload::Owned(v),
+        }
+    }
+}
+
+/// Reads the chunk record at `offset` of `map`, decompresses and CRC-checks its records: the
+/// work a decompression job does on the rayon pool. `Ok(None)`: the record there is no chunk.
+fn prepare_chunk(
+    path: &Path,
+    map: &Arc<memmap2::Mmap>,
+    offset: u64,
+) -> Result<Option<ChunkBytes>, IngestError> {
+    let buf: &[u8] = map;
+    let Record::Chunk { header, data } = record_at(path, buf, offset, op::CHUNK)? else {
+        return Ok(None);
+    };
+    Ok(Some(match chunk_content(path, offset, &header, data)? {
+        Cow::Borrowed(b) => {
+            let whole = ChunkBytes::whole_map(map);
+            match whole.payload(buf, Cow::Borrowed(b)) {
+                Payload::Shared { buf, start, end } => ChunkBytes { buf, start, end },
+                Payload::Owned(v) => owned_chunk(v),
+            }
+        }
+        Cow::Owned(v) => owned_chunk(v),
+    }))
+}
+
+fn owned_chunk(v: Vec<u8>) -> ChunkBytes {
+    ChunkBytes {
+        start: 0,
+        end: v.len(),
+        buf: Arc::new(v) as SharedBuf,
     }
 }

@@ -34,6 +34,7 @@ pub mod error;
 mod mcap_guard;
 pub mod mcap_json;
 pub mod mcap_reader;
+mod prefetch;
 pub mod recording;
 pub mod report;
 pub mod rosbag1;
@@ -45,7 +46,8 @@ use std::rc::Rc;
 pub use detect::{Detected, detect};
 pub use error::{IngestError, Warning, Warnings};
 pub use recording::{
-    Attachment, Channel, Format, Messages, MetadataRecord, RawMessage, ReadFilter, Schema,
+    Attachment, Channel, Format, MessageRef, Messages, MetadataRecord, RawMessage, ReadFilter,
+    Schema,
 };
 
 use mcap_reader::McapSource;

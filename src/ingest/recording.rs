@@ -12,6 +12,7 @@
 
 use std::cmp::{Ordering, Reverse};
 use std::collections::{BTreeMap, BinaryHeap, VecDeque};
+use std::sync::Arc;
 
 use super::error::{IngestError, Warnings};
 
@@ -148,6 +149,120 @@ pub struct RawMessage {
     pub data: Vec<u8>,
 }
 
+impl RawMessage {
+    /// This message as a [`MessageRef`] borrowing its bytes.
+    pub fn as_ref(&self) -> MessageRef<'_> {
+        MessageRef {
+            channel: self.channel,
+            log_time_ns: self.log_time_ns,
+            publish_time_ns: self.publish_time_ns,
+            sequence: self.sequence,
+            data: &self.data,
+        }
+    }
+}
+
+/// One message as stored, its bytes borrowed from the reader: a slice of the decompressed
+/// chunk or of the file's memory map (no copy). [`Messages::next_ref`] hands these out.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct MessageRef<'a> {
+    /// Index into [`crate::ingest::Recording::channels`].
+    pub channel: usize,
+    /// When it was recorded, ns since the Unix epoch.
+    pub log_time_ns: i64,
+    /// When it was published (the log time where the format has no other).
+    pub publish_time_ns: i64,
+    /// MCAP sequence number (0 elsewhere).
+    pub sequence: u32,
+    /// The serialized message.
+    pub data: &'a [u8],
+}
+
+impl MessageRef<'_> {
+    /// An owned copy.
+    pub fn to_raw(&self) -> RawMessage {
+        RawMessage {
+            channel: self.channel,
+            log_time_ns: self.log_time_ns,
+            publish_time_ns: self.publish_time_ns,
+            sequence: self.sequence,
+            data: self.data.to_vec(),
+        }
+    }
+}
+
+/// Bytes that the messages of one loaded chunk share: the decompressed chunk, or the file map.
+pub(crate) type SharedBuf = Arc<dyn AsRef<[u8]> + Send + Sync>;
+
+/// A message's bytes inside the reader: its own buffer, or a range of a shared one.
+pub(crate) enum Payload {
+    Owned(Vec<u8>),
+    Shared {
+        buf: SharedBuf,
+        start: usize,
+        end: usize,
+    },
+}
+
+impl Payload {
+    fn bytes(&self) -> &[u8] {
+        match self {
+            Payload::Owned(v) => v,
+            Payload::Shared { buf, start, end } => &(**buf).as_ref()[*start..*end],
+        }
+    }
+
+    fn into_vec(self) -> Vec<u8> {
+        match self {
+            Payload::Owned(v) => v,
+            shared => shared.bytes().to_vec(),
+        }
+    }
+}
+
+/// A message as segments yield it: a [`RawMessage`] whose bytes may be shared.
+pub(crate) struct Msg {
+    pub channel: usize,
+    pub log_time_ns: i64,
+    pub publish_time_ns: i64,
+    pub sequence: u32,
+    pub data: Payload,
+}
+
+impl Msg {
+    fn as_ref(&self) -> MessageRef<'_> {
+        MessageRef {
+            channel: self.channel,
+            log_time_ns: self.log_time_ns,
+            publish_time_ns: self.publish_time_ns,
+            sequence: self.sequence,
+            data: self.data.bytes(),
+        }
+    }
+
+    fn into_raw(self) -> RawMessage {
+        RawMessage {
+            channel: self.channel,
+            log_time_ns: self.log_time_ns,
+            publish_time_ns: self.publish_time_ns,
+            sequence: self.sequence,
+            data: self.data.into_vec(),
+        }
+    }
+}
+
+impl From<RawMessage> for Msg {
+    fn from(m: RawMessage) -> Self {
+        Msg {
+            channel: m.channel,
+            log_time_ns: m.log_time_ns,
+            publish_time_ns: m.publish_time_ns,
+            sequence: m.sequence,
+            data: Payload::Owned(m.data),
+        }
+    }
+}
+
 /// Which messages to read: topics and a half-open log-time range `[start_ns, end_ns)`.
 #[derive(Debug, Clone, Default, PartialEq, Eq)]
 pub struct ReadFilter {
@@ -220,7 +335,7 @@ impl ChunkSpan {
 }
 
 /// What a loaded segment yields: messages in log-time order.
-pub(crate) type SegmentIter<'a> = Box<dyn Iterator<Item = Result<RawMessage, IngestError>> + 'a>;
+pub(crate) type SegmentIter<'a> = Box<dyn Iterator<Item = Result<Msg, IngestError>> + 'a>;
 
 /// Loads a segment; recoverable damage goes into the warnings, strict failures are errors.
 pub(crate) type SegmentLoader<'a> =
@@ -240,7 +355,7 @@ struct Head {
     order: u64,
     seq: u64,
     slot: usize,
-    message: RawMessage,
+    message: Msg,
 }
 
 impl Head {
@@ -274,6 +389,10 @@ struct Active<'a> {
 
 /// The messages of a recording in log-time order (ties in file order), as an iterator.
 ///
+/// The iterator hands out owned [`RawMessage`]s (one copy of each message's bytes);
+/// [`Messages::next_ref`] is the same sequence as a lending iterator of [`MessageRef`]s that
+/// borrow the bytes from the reader (no copy). Both may be mixed on one `Messages`.
+///
 /// Warnings for skipped damage gather in [`Messages::warnings`]; an error ends the iteration.
 pub struct Messages<'a> {
     pending: VecDeque<Segment<'a>>,
@@ -281,6 +400,8 @@ pub struct Messages<'a> {
     heap: BinaryHeap<Reverse<Head>>,
     warnings: Warnings,
     failed: bool,
+    /// The message last lent by [`Messages::next_ref`].
+    current: Option<Msg>,
 }
 
 impl<'a> Messages<'a> {
@@ -292,7 +413,38 @@ impl<'a> Messages<'a> {
             heap: BinaryHeap::new(),
             warnings: Warnings::default(),
             failed: false,
+            current: None,
         }
+    }
+
+    /// The next message, its bytes borrowed from the reader until the next call: a lending
+    /// iterator over the same messages, in the same order, as [`Iterator::next`], without
+    /// copying them. `while let Some(m) = messages.next_ref() { let m = m?; ... }`
+    pub fn next_ref(&mut self) -> Option<Result<MessageRef<'_>, IngestError>> {
+        self.current = None;
+        if self.failed {
+            return None;
+        }
+        match self.next_inner() {
+            Ok(Some(m)) => Some(Ok(self.current.insert(m).as_ref())),
+            Ok(None) => None,
+            Err(e) => {
+                self.failed = true;
+                Some(Err(e))
+            }
+        }
+    }
+
+    /// Calls `f` with every message in order, borrowed as by [`Messages::next_ref`]; stops at
+    /// the first error, of the read or of `f`.
+    pub fn try_for_each_ref<E: From<IngestError>>(
+        &mut self,
+        mut f: impl FnMut(MessageRef<'_>) -> Result<(), E>,
+    ) -> Result<(), E> {
+        while let Some(m) = self.next_ref() {
+            f(m?)?;
+        }
+        Ok(())
     }
 
     /// Damage skipped so far.
@@ -352,7 +504,7 @@ impl<'a> Messages<'a> {
         }
     }
 
-    fn next_inner(&mut self) -> Result<Option<RawMessage>, IngestError> {
+    fn next_inner(&mut self) -> Result<Option<Msg>, IngestError> {
         while self.needs_next_segment() {
             self.load_next_segment()?;
         }
@@ -372,7 +524,7 @@ impl Iterator for Messages<'_> {
             return None;
         }
         match self.next_inner() {
-            Ok(Some(m)) => Some(Ok(m)),
+            Ok(Some(m)) => Some(Ok(m.into_raw())),
             Ok(None) => None,
             Err(e) => {
                 self.failed = true;
@@ -409,7 +561,7 @@ mod tests {
             load: Box::new(move |_| {
                 let v: Vec<_> = times
                     .into_iter()
-                    .map(|t| Ok(msg(order as usize, t)))
+                    .map(|t| Ok(msg(order as usize, t).into()))
                     .collect();
                 Ok(Box::new(v.into_iter()) as SegmentIter<'static>)
             }),
@@ -443,7 +595,7 @@ mod tests {
             order: 9,
             load: Box::new(move |_| {
                 flag.set(true);
-                Ok(Box::new(std::iter::once(Ok(msg(9, 100)))) as SegmentIter<'static>)
+                Ok(Box::new(std::iter::once(Ok(msg(9, 100).into()))) as SegmentIter<'static>)
             }),
         };
         let mut m = Messages::new(vec![segment(0, vec![1, 2]), late]);

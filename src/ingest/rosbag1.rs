@@ -649,7 +649,7 @@ impl Rosbag1Source {
             Ok(())
         })?;
         messages.sort_by_key(|m| m.log_time_ns);
-        Ok(Box::new(messages.into_iter().map(Ok)))
+        Ok(Box::new(messages.into_iter().map(|m| Ok(m.into()))))
     }
 }
 

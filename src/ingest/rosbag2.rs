@@ -661,14 +661,15 @@ impl Db3File {
             start_ns: start,
             order: file_order(n, 0),
             load: Box::new(move |_| {
-                Ok(Box::new(Pages {
+                let pages = Pages {
                     file: self,
                     sql,
                     after: (i64::MIN, i64::MIN),
                     page: VecDeque::new(),
                     done: false,
                     message_zstd,
-                }) as SegmentIter<'a>)
+                };
+                Ok(Box::new(pages.map(|r| r.map(Into::into))) as SegmentIter<'a>)
             }),
         })
     }
