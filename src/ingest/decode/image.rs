@@ -14,7 +14,7 @@
 
 use ::image::{DynamicImage, GrayImage, ImageBuffer, ImageFormat, Luma, RgbImage, RgbaImage};
 
-use super::typed::{CompressedImage, Image};
+use super::typed::{CompressedImage, Image, ImageView};
 
 /// A 16-bit single-channel image.
 pub type Gray16Image = ImageBuffer<Luma<u16>, Vec<u16>>;
@@ -97,7 +97,7 @@ fn bytes_per_pixel(encoding: &str) -> Option<u64> {
 }
 
 /// The rows of `img`, each exactly `width × bpp` bytes, after checking `step` and the data size.
-fn rows(img: &Image) -> Result<impl Iterator<Item = &[u8]>, ImageError> {
+fn rows<'a>(img: &ImageView<'a>) -> Result<impl Iterator<Item = &'a [u8]> + use<'a>, ImageError> {
     let bpp = bytes_per_pixel(&img.encoding).ok_or_else(|| ImageError::UnsupportedEncoding {
         encoding: img.encoding.clone(),
     })?;
@@ -128,8 +128,8 @@ fn rows(img: &Image) -> Result<impl Iterator<Item = &[u8]>, ImageError> {
     }
     // Both fit in usize: they are bounded by the data length.
     let (row, step) = (row as usize, (step as usize).max(1));
-    Ok(img
-        .data
+    let data: &'a [u8] = img.data;
+    Ok(data
         .chunks(step)
         .take(img.height as usize)
         .map(move |r| &r[..row]))
@@ -137,6 +137,12 @@ fn rows(img: &Image) -> Result<impl Iterator<Item = &[u8]>, ImageError> {
 
 /// Pixels of a raw `sensor_msgs/Image`.
 pub fn raw_pixels(img: &Image) -> Result<Pixels, ImageError> {
+    raw_pixels_view(&img.view())
+}
+
+/// Pixels of a raw `sensor_msgs/Image` whose bytes are borrowed ([`ImageView`]): the one copy
+/// is into the pixel buffer.
+pub fn raw_pixels_view(img: &ImageView<'_>) -> Result<Pixels, ImageError> {
     let (w, h) = (img.width, img.height);
     let big = img.is_bigendian;
     let rows = rows(img)?;

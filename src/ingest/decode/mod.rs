@@ -51,12 +51,12 @@ mod wire;
 
 pub use dynamic::Decoder;
 pub use error::DecodeError;
-pub use image::{ImageError, Pixels, compressed_pixels, raw_pixels};
+pub use image::{ImageError, Pixels, compressed_pixels, raw_pixels, raw_pixels_view};
 pub use layout::{Elem, FieldLayout, StructLayout};
 pub use msgdef::{DefinitionError, TypeDict};
 pub use registry::{ChannelSchema, Registry};
 pub use typed::{
-    CameraInfo, CompressedImage, Header, Image, JointState, TfMessage, TransformStamped,
+    CameraInfo, CompressedImage, Header, Image, ImageView, JointState, TfMessage, TransformStamped,
     TypedMessage,
 };
 pub use value::{Struct, Value};

@@ -20,17 +20,27 @@ pub trait TypedMessage: Sized {
 
     /// Decodes one message (CDR bytes include the 4-byte encapsulation header).
     fn decode(bytes: &[u8], format: WireFormat) -> Result<Self, DecodeError> {
-        let mut cursor = match format {
-            WireFormat::Cdr => Cursor::cdr(bytes, Self::TYPE_NAME)?,
-            WireFormat::Ros1 => Cursor::ros1(bytes),
-        };
-        let msg = Self::read(&mut Reader {
-            c: &mut cursor,
-            type_name: Self::TYPE_NAME,
-        })?;
-        cursor.finish(Self::TYPE_NAME)?;
-        Ok(msg)
+        decode_with(bytes, format, Self::TYPE_NAME, |r| Self::read(r))
     }
+}
+
+/// Runs `read` over the whole of `bytes` (encapsulation header, then the fields, then nothing).
+fn decode_with<'a, T>(
+    bytes: &'a [u8],
+    format: WireFormat,
+    type_name: &'static str,
+    read: impl FnOnce(&mut Reader<'_, 'a>) -> Result<T, DecodeError>,
+) -> Result<T, DecodeError> {
+    let mut cursor = match format {
+        WireFormat::Cdr => Cursor::cdr(bytes, type_name)?,
+        WireFormat::Ros1 => Cursor::ros1(bytes),
+    };
+    let msg = read(&mut Reader {
+        c: &mut cursor,
+        type_name,
+    })?;
+    cursor.finish(type_name)?;
+    Ok(msg)
 }
 
 /// A cursor that names the type and field of every failure.
@@ -66,11 +76,12 @@ impl<'a> Reader<'_, 'a> {
     }
 
     fn bytes(&mut self, field: &str) -> Result<Vec<u8>, DecodeError> {
-        let r = self
-            .c
-            .seq_len(1, None)
-            .and_then(|n| self.c.take(n))
-            .map(<[u8]>::to_vec);
+        self.bytes_ref(field).map(<[u8]>::to_vec)
+    }
+
+    /// A `uint8[]`, borrowed from the message bytes.
+    fn bytes_ref(&mut self, field: &str) -> Result<&'a [u8], DecodeError> {
+        let r = self.c.seq_len(1, None).and_then(|n| self.c.take(n));
         self.ctx(r, field)
     }
 
@@ -162,6 +173,68 @@ impl TypedMessage for Image {
             step: r.u32("step")?,
             data: r.bytes("data")?,
         })
+    }
+}
+
+impl Image {
+    /// This image as an [`ImageView`] (no copy).
+    pub fn view(&self) -> ImageView<'_> {
+        ImageView {
+            header: self.header.clone(),
+            height: self.height,
+            width: self.width,
+            encoding: self.encoding.clone(),
+            is_bigendian: self.is_bigendian,
+            step: self.step,
+            data: &self.data,
+        }
+    }
+}
+
+/// `sensor_msgs/Image` with its pixel bytes borrowed from the serialized message: the fields
+/// of [`Image`], decoded without copying `data` (a 640x480 rgb8 frame is 900 KiB). With
+/// [`crate::ingest::Messages::next_ref`], the pixels are read straight out of the decompressed
+/// chunk or the file's memory map.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct ImageView<'a> {
+    pub header: Header,
+    pub height: u32,
+    pub width: u32,
+    pub encoding: String,
+    pub is_bigendian: bool,
+    pub step: u32,
+    /// Rows `step` bytes apart, borrowed.
+    pub data: &'a [u8],
+}
+
+impl<'a> ImageView<'a> {
+    /// Decodes one `sensor_msgs/Image` (checked exactly as [`Image::decode`]), borrowing the
+    /// pixel bytes from `bytes`.
+    pub fn decode(bytes: &'a [u8], format: WireFormat) -> Result<Self, DecodeError> {
+        decode_with(bytes, format, Image::TYPE_NAME, |r| {
+            Ok(ImageView {
+                header: r.header()?,
+                height: r.u32("height")?,
+                width: r.u32("width")?,
+                encoding: r.string("encoding")?,
+                is_bigendian: r.u8("is_bigendian")? != 0,
+                step: r.u32("step")?,
+                data: r.bytes_ref("data")?,
+            })
+        })
+    }
+
+    /// An owned [`Image`] (copies the pixels).
+    pub fn to_image(&self) -> Image {
+        Image {
+            header: self.header.clone(),
+            height: self.height,
+            width: self.width,
+            encoding: self.encoding.clone(),
+            is_bigendian: self.is_bigendian,
+            step: self.step,
+            data: self.data.to_vec(),
+        }
     }
 }
 
@@ -349,6 +422,38 @@ mod tests {
         for end in 0..bytes.len() {
             assert!(
                 JointState::decode(&bytes[..end], WireFormat::Cdr).is_err(),
+                "{end}"
+            );
+        }
+    }
+
+    #[test]
+    fn an_image_view_decodes_like_the_image_and_borrows_the_pixels() {
+        let mut b = vec![0, 1, 0, 0];
+        b.extend(7i32.to_le_bytes());
+        b.extend(5u32.to_le_bytes());
+        b.extend(2u32.to_le_bytes());
+        b.extend(b"c\0");
+        b.extend([0, 0]);
+        b.extend(1u32.to_le_bytes()); // height
+        b.extend(2u32.to_le_bytes()); // width
+        b.extend(6u32.to_le_bytes());
+        b.extend(b"mono8\0");
+        b.push(0); // is_bigendian
+        b.push(0); // padding
+        b.extend(2u32.to_le_bytes()); // step
+        b.extend(2u32.to_le_bytes());
+        b.extend([9, 8]);
+        let img = Image::decode(&b, WireFormat::Cdr).expect("image");
+        let view = ImageView::decode(&b, WireFormat::Cdr).expect("view");
+        assert_eq!(view.to_image(), img);
+        assert_eq!(img.view(), view);
+        assert_eq!(view.data, [9, 8]);
+        assert!(std::ptr::eq(view.data.as_ptr(), &b[b.len() - 2]));
+        for end in 0..b.len() {
+            assert_eq!(
+                ImageView::decode(&b[..end], WireFormat::Cdr).map(|v| v.to_image()),
+                Image::decode(&b[..end], WireFormat::Cdr),
                 "{end}"
             );
         }
