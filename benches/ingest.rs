@@ -7,6 +7,12 @@
 //! - `joint_states/mcap_zstd_read_typed`: the same through the container as well: open an MCAP
 //!   file of 10 000 such messages in zstd chunks with `ingest::open`, read every message in
 //!   log-time order and decode it with the typed path.
+//! - `joint_states/mcap_zstd_read_typed_borrowed`: the same, read with `Messages::next_ref`
+//!   (bytes borrowed from the decompressed chunk, no copy).
+//!
+//! The container cases decompress chunks on the rayon pool. For the one-core figure, pin the
+//! whole process to one core with one pool thread:
+//! `RAYON_NUM_THREADS=1 taskset -c 0 cargo bench --bench ingest`.
 
 use std::collections::BTreeMap;
 use std::hint::black_box;
@@ -136,6 +142,19 @@ fn bench(c: &mut Criterion) {
             for m in rec.messages(&ReadFilter::all()) {
                 let m = m.expect("reads");
                 let js = JointState::decode(&m.data, WireFormat::Cdr).expect("decodes");
+                count += black_box(js).name.len() as u64;
+            }
+            assert_eq!(count, n * JOINTS as u64);
+        })
+    });
+    group.bench_function("mcap_zstd_read_typed_borrowed", |b| {
+        b.iter(|| {
+            let rec = ingest::open(&path, &OpenOptions::default()).expect("opens");
+            let mut count = 0u64;
+            let mut messages = rec.messages(&ReadFilter::all());
+            while let Some(m) = messages.next_ref() {
+                let m = m.expect("reads");
+                let js = JointState::decode(m.data, WireFormat::Cdr).expect("decodes");
                 count += black_box(js).name.len() as u64;
             }
             assert_eq!(count, n * JOINTS as u64);

@@ -5,6 +5,9 @@
 # `mcap` + `mcap-ros2-support` (benches/peers/read_mcap.py), next to `cat FILE > /dev/null`;
 # prints a table with the ratios and the targets.
 #
+# Ours decompresses chunks on the rayon pool (one thread per core), reading with the borrowing
+# Messages::next_ref; the rows marked "owned" and "one core" are for information.
+#
 # Env: DUPLO_BENCH_DIR (recordings, default /tmp/duplo-bench; generated when missing by
 # examples/make_bench_recording.rs), DUPLO_PYTHON (default .venv/bin/python, which
 # ./scripts/test creates), DUPLO_BENCH_SECONDS (recording length, default 22 s ≈ 1 GB),
@@ -61,6 +64,11 @@ for f in "$zstd" "$none"; do
   best_of 3 "ours (typed)" "$f" "$ours" "$f"
   best_of 3 "ours (dynamic)" "$f" "$ours" "$f" --dynamic
   best_of 3 "ours (/joint_states only, typed)" "$f" "$ours" "$f" --topic /joint_states
+  # The API that copies (Iterator of RawMessage, owned Image), and the borrowed path on one
+  # pool thread pinned with the reader to one core: for information, not for the verdicts.
+  best_of 3 "ours (typed, owned RawMessage + Image)" "$f" "$ours" "$f" --owned
+  best_of 3 "ours (typed), one core (RAYON_NUM_THREADS=1 taskset -c 0)" "$f" \
+    env RAYON_NUM_THREADS=1 taskset -c 0 "$ours" "$f"
 done
 # Not for the verdicts: how much of ours is glibc malloc giving each ~1 MB image buffer back to
 # the kernel and faulting it in again (a larger trim threshold keeps freed pages).
@@ -120,4 +128,11 @@ print(f"zstd decompression alone of the {floor['chunks']} chunks takes {floor['c
       "thread, so a one-thread reader doing nothing else is at most "
       f"{by[(Z, 'rosbags')]['cpu_s'] / floor['cpu_s']:.1f}x rosbags and "
       f"{by[(Z, 'mcap python')]['cpu_s'] / floor['cpu_s']:.1f}x mcap Python in CPU time")
+import os
+cores = os.cpu_count()
+wall_floor = floor["cpu_s"] / cores
+print(f"on {cores} cores, perfectly parallel decompression alone takes at least {wall_floor:.3f} s wall: "
+      f"at most {by[(Z, 'rosbags')]['seconds'] / wall_floor:.1f}x rosbags and "
+      f"{by[(Z, 'mcap python')]['seconds'] / wall_floor:.1f}x mcap Python (wall, this run's peers); "
+      f"10x rosbags needs <= {by[(Z, 'rosbags')]['seconds'] / 10:.3f} s, 5x mcap Python <= {by[(Z, 'mcap python')]['seconds'] / 5:.3f} s")
 PY

@@ -6,7 +6,11 @@
 //! Each channel is decoded with the typed fast path where its type has one (`Image`,
 //! `CompressedImage`, `CameraInfo`, `JointState`, `TFMessage`), else with the dynamic decoder
 //! built from its schema; `--dynamic` uses the dynamic decoder for every channel. `--topic T`
-//! (repeatable) reads only those topics. Decoded values feed the checksum and
+//! (repeatable) reads only those topics. Messages are read with the borrowing
+//! `Messages::next_ref` and raw images decoded as `ImageView` (pixels borrowed from the
+//! decompressed chunk or the file map, no copy); `--owned` reads them as owned `RawMessage`s
+//! through the `Iterator` and decodes owned `Image`s instead (two copies of each image).
+//! Chunks are decompressed on the rayon pool (`RAYON_NUM_THREADS` sets its size). Decoded values feed the checksum and
 //! `std::hint::black_box`, so nothing is optimised away. For throughput and memory
 //! (`/usr/bin/time -v`), e.g.
 //! `cargo run --release --example read_all -- run.mcap`.
@@ -17,14 +21,15 @@ use std::process::ExitCode;
 use std::time::Instant;
 
 use duplo_batch::ingest::decode::{
-    CameraInfo, ChannelSchema, CompressedImage, Decoder, Image, JointState, Registry, TfMessage,
-    TypedMessage, Value, WireFormat,
+    CameraInfo, ChannelSchema, CompressedImage, Decoder, Image, ImageView, JointState, Registry,
+    TfMessage, TypedMessage, Value, WireFormat,
 };
 use duplo_batch::ingest::{self, Channel, OpenOptions, ReadFilter};
 
 /// How one channel's messages are decoded.
 enum Decode {
     Image(WireFormat),
+    ImageOwned(WireFormat),
     CompressedImage(WireFormat),
     CameraInfo(WireFormat),
     JointState(WireFormat),
@@ -32,7 +37,7 @@ enum Decode {
     Dynamic(Box<Decoder>),
 }
 
-fn decoder_for(ch: &Channel, dynamic: bool) -> Result<Decode, String> {
+fn decoder_for(ch: &Channel, dynamic: bool, owned: bool) -> Result<Decode, String> {
     let (schema_encoding, schema): (&str, &[u8]) = match &ch.schema {
         Some(s) => (&s.encoding, &s.data),
         None => ("", b""),
@@ -47,6 +52,7 @@ fn decoder_for(ch: &Channel, dynamic: bool) -> Result<Decode, String> {
     let short = ch.message_type.replace("/msg/", "/");
     if !dynamic {
         match short.as_str() {
+            "sensor_msgs/Image" if owned => return Ok(Decode::ImageOwned(wire)),
             "sensor_msgs/Image" => return Ok(Decode::Image(wire)),
             "sensor_msgs/CompressedImage" => return Ok(Decode::CompressedImage(wire)),
             "sensor_msgs/CameraInfo" => return Ok(Decode::CameraInfo(wire)),
@@ -78,6 +84,11 @@ fn decode(d: &Decode, bytes: &[u8]) -> Result<u64, String> {
     let e = |e: duplo_batch::ingest::decode::DecodeError| e.to_string();
     Ok(match d {
         Decode::Image(w) => {
+            let m = black_box(ImageView::decode(bytes, *w).map_err(e)?);
+            let last = m.data.last().copied().unwrap_or(0);
+            m.data.len() as u64 + u64::from(last) + u64::from(m.width) + m.header.stamp_nanos as u64
+        }
+        Decode::ImageOwned(w) => {
             let m = black_box(Image::decode(bytes, *w).map_err(e)?);
             let last = m.data.last().copied().unwrap_or(0);
             m.data.len() as u64 + u64::from(last) + u64::from(m.width) + m.header.stamp_nanos as u64
@@ -111,11 +122,13 @@ fn decode(d: &Decode, bytes: &[u8]) -> Result<u64, String> {
 fn main() -> ExitCode {
     let mut path = None;
     let mut dynamic = false;
+    let mut owned = false;
     let mut topics = Vec::new();
     let mut args = std::env::args_os().skip(1);
     while let Some(a) = args.next() {
         match a.to_str() {
             Some("--dynamic") => dynamic = true,
+            Some("--owned") => owned = true,
             Some("--topic") => match args.next().and_then(|t| t.into_string().ok()) {
                 Some(t) => topics.push(t),
                 None => path = None,
@@ -124,7 +137,7 @@ fn main() -> ExitCode {
         }
     }
     let Some(path) = path else {
-        eprintln!("usage: read_all RECORDING [--dynamic] [--topic T]...");
+        eprintln!("usage: read_all RECORDING [--dynamic] [--owned] [--topic T]...");
         return ExitCode::FAILURE;
     };
     let t0 = Instant::now();
@@ -138,7 +151,7 @@ fn main() -> ExitCode {
     let decoders: Vec<Result<Decode, String>> = rec
         .channels()
         .iter()
-        .map(|ch| decoder_for(ch, dynamic))
+        .map(|ch| decoder_for(ch, dynamic, owned))
         .collect();
     let open_s = t0.elapsed().as_secs_f64();
     let t1 = Instant::now();
@@ -148,28 +161,49 @@ fn main() -> ExitCode {
         ..ReadFilter::all()
     };
     let mut messages = rec.messages(&filter);
-    for m in &mut messages {
-        let m = match m {
-            Ok(m) => m,
-            Err(e) => {
-                eprintln!("error: {e}");
-                return ExitCode::from(2);
-            }
-        };
-        let topic = &rec.channels()[m.channel].topic;
-        let decoded = match &decoders[m.channel] {
-            Ok(d) => decode(d, &m.data),
+    let mut one = |channel: usize, log_time_ns: i64, data: &[u8]| -> Result<(), ExitCode> {
+        let decoded = match &decoders[channel] {
+            Ok(d) => decode(d, data),
             Err(e) => Err(e.clone()),
         };
         match decoded {
             Ok(c) => checksum = checksum.wrapping_add(c),
             Err(e) => {
-                eprintln!("error: {topic} at {}: {e}", m.log_time_ns);
-                return ExitCode::from(2);
+                let topic = &rec.channels()[channel].topic;
+                eprintln!("error: {topic} at {log_time_ns}: {e}");
+                return Err(ExitCode::from(2));
             }
         }
         n += 1;
-        bytes += m.data.len() as u64;
+        bytes += data.len() as u64;
+        Ok(())
+    };
+    let read = if owned {
+        messages.try_for_each(|m| match m {
+            Ok(m) => one(m.channel, m.log_time_ns, &m.data),
+            Err(e) => {
+                eprintln!("error: {e}");
+                Err(ExitCode::from(2))
+            }
+        })
+    } else {
+        loop {
+            match messages.next_ref() {
+                None => break Ok(()),
+                Some(Ok(m)) => {
+                    if let Err(code) = one(m.channel, m.log_time_ns, m.data) {
+                        break Err(code);
+                    }
+                }
+                Some(Err(e)) => {
+                    eprintln!("error: {e}");
+                    break Err(ExitCode::from(2));
+                }
+            }
+        }
+    };
+    if let Err(code) = read {
+        return code;
     }
     let read_s = t1.elapsed().as_secs_f64();
     let seconds = t0.elapsed().as_secs_f64();
