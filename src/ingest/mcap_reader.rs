@@ -16,7 +16,10 @@
 //! checked by [`super::mcap_guard`] before the crate parses it (the crate would reserve a
 //! string's claimed length); decompression grows its buffer with the bytes actually produced
 //! (see [`super::compression`]). Memory held while reading: the
-//! chunks that overlap in time, and for an unchunked file an index of 16 bytes per message.
+//! chunks that overlap in time, the chunks decompressed ahead (the prefetch window of
+//! [`super::prefetch`], pool threads + 1), and for an unchunked file an index of 16 bytes per
+//! message. Messages handed out by `Messages::next_ref` borrow from those chunk buffers (or
+//! from the map, for uncompressed chunks); the owned iterator copies each one out.
 
 use std::borrow::Cow;
 use std::collections::{BTreeMap, BTreeSet};
