@@ -134,6 +134,9 @@ struct SynthArgs {
     /// Benchmark tier, recorded in the metadata.
     #[arg(long)]
     tier: Option<u32>,
+    /// Largest subassembly the planner may use, in bricks (1: none).
+    #[arg(long, default_value_t = 3, value_parser = clap::value_parser!(u32).range(1..=8))]
+    max_unit: u32,
     /// zstd level of the chunks (1 is fastest; higher levels make smaller files, slower).
     #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(i32).range(1..=22))]
     zstd_level: i32,
@@ -761,6 +764,7 @@ fn synth_config(args: &SynthArgs, catalog: &Catalog) -> Result<RunConfig, Failur
     config.tier = args.tier;
     config.time_limit_s = args.time_limit;
     config.zstd_level = args.zstd_level;
+    config.plan.max_unit = args.max_unit as usize;
     config.faults = args
         .faults
         .iter()

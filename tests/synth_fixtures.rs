@@ -100,7 +100,7 @@ fn every_fixture_is_what_synth_writes_today() {
 }
 
 fn open(name: &str) -> Recording {
-    let rec = ingest::open(&fixture_path(name), &OpenOptions { strict: true }).unwrap();
+    let rec = ingest::open(fixture_path(name), &OpenOptions { strict: true }).unwrap();
     assert!(
         rec.warnings().is_empty(),
         "{name}: {:?}",

@@ -7,13 +7,10 @@
 //! ROS 2 types, so the bytes are CDR; a ROS 1 cursor is accepted the way `typed` accepts it
 //! (no alignment, unsigned seconds, `seq` in the header) for symmetry only.
 //!
-//! `typed::Reader`'s field helpers are private to `typed.rs`, so this file reads through its
-//! own small [`Fields`] cursor wrapper and overrides [`TypedMessage::decode`]; `read` (only
-//! called by the default `decode`) is never used for these types.
+//! Fields are read through `typed::Reader`, as the standard types are.
 
-use super::error::{DecodeError, WireError};
+use super::error::DecodeError;
 use super::typed::{Header, Reader, TypedMessage};
-use super::wire::{Cursor, WireFormat};
 
 /// `geometry_msgs/Pose`: metres and a unit quaternion.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -96,135 +93,32 @@ pub struct FaultLabel {
     pub detail: String,
 }
 
-/// A cursor that names the type and field of every failure (this file's twin of
-/// `typed::Reader`, whose helpers are private to `typed.rs`).
-struct Fields<'c, 'a> {
-    c: &'c mut Cursor<'a>,
-    type_name: &'static str,
-}
-
-impl Fields<'_, '_> {
-    fn ctx<T>(&self, r: Result<T, WireError>, field: &str) -> Result<T, DecodeError> {
-        r.map_err(|e| e.at(self.type_name, field))
-    }
-
-    fn u32(&mut self, field: &str) -> Result<u32, DecodeError> {
-        let r = self.c.u32();
-        self.ctx(r, field)
-    }
-
-    fn i32(&mut self, field: &str) -> Result<i32, DecodeError> {
-        let r = self.c.i32();
-        self.ctx(r, field)
-    }
-
-    fn f64(&mut self, field: &str) -> Result<f64, DecodeError> {
-        let r = self.c.f64();
-        self.ctx(r, field)
-    }
-
-    fn f64_array<const N: usize>(&mut self, field: &str) -> Result<[f64; N], DecodeError> {
-        let mut out = [0.0; N];
-        let r = self.c.f64s_into(&mut out);
-        self.ctx(r, field)?;
-        Ok(out)
-    }
-
-    fn string(&mut self, field: &str) -> Result<String, DecodeError> {
-        let r = self.c.string(None, false);
-        self.ctx(r, field)
-    }
-
-    /// A sequence length, checked against the bytes left at `min_elem` bytes per element.
-    fn seq_len(&mut self, min_elem: usize, field: &str) -> Result<usize, DecodeError> {
-        let r = self.c.seq_len(min_elem, None);
-        self.ctx(r, field)
-    }
-
-    /// `builtin_interfaces/Time` (CDR) or `time` (ROS 1) as nanoseconds.
-    fn stamp(&mut self, field: &str) -> Result<i64, DecodeError> {
-        let sec = match self.c.format() {
-            WireFormat::Cdr => i64::from(self.i32(field)?),
-            WireFormat::Ros1 => i64::from(self.u32(field)?),
-        };
-        let nsec = i64::from(self.u32(field)?);
-        Ok(sec * 1_000_000_000 + nsec)
-    }
-
-    fn header(&mut self) -> Result<Header, DecodeError> {
-        let seq = match self.c.format() {
-            WireFormat::Ros1 => Some(self.u32("header.seq")?),
-            WireFormat::Cdr => None,
-        };
-        Ok(Header {
-            stamp_nanos: self.stamp("header.stamp")?,
-            frame_id: self.string("header.frame_id")?,
-            seq,
-        })
-    }
-}
-
-/// Runs `read` over `bytes` in `format`, as `TypedMessage::decode` does for `typed`.
-fn decode_with<T>(
-    bytes: &[u8],
-    format: WireFormat,
-    type_name: &'static str,
-    read: impl FnOnce(&mut Fields<'_, '_>) -> Result<T, DecodeError>,
-) -> Result<T, DecodeError> {
-    let mut cursor = match format {
-        WireFormat::Cdr => Cursor::cdr(bytes, type_name)?,
-        WireFormat::Ros1 => Cursor::ros1(bytes),
-    };
-    let msg = read(&mut Fields {
-        c: &mut cursor,
-        type_name,
-    })?;
-    cursor.finish(type_name)?;
-    Ok(msg)
-}
-
-/// `read` is only reached through the default `decode`, which these types override.
-fn not_through_reader(type_name: &str) -> DecodeError {
-    DecodeError::MissingEncapsulation {
-        type_name: type_name.to_owned(),
-        len: 0,
-    }
-}
-
-macro_rules! typed_via_fields {
+macro_rules! typed_message {
     ($ty:ty, $name:literal, $read:path) => {
         impl TypedMessage for $ty {
             const TYPE_NAME: &'static str = $name;
 
-            fn read(_: &mut Reader<'_, '_>) -> Result<Self, DecodeError> {
-                Err(not_through_reader(Self::TYPE_NAME))
-            }
-
-            fn decode(bytes: &[u8], format: WireFormat) -> Result<Self, DecodeError> {
-                decode_with(bytes, format, Self::TYPE_NAME, $read)
+            fn read(r: &mut Reader<'_, '_>) -> Result<Self, DecodeError> {
+                $read(r)
             }
         }
     };
 }
 
-typed_via_fields!(
+typed_message!(
     ExecutionEvent,
     "duplo_msgs/msg/ExecutionEvent",
     read_execution_event
 );
-typed_via_fields!(
-    BrickState,
-    "duplo_msgs/msg/BrickState",
-    read_brick_state_root
-);
-typed_via_fields!(
+typed_message!(BrickState, "duplo_msgs/msg/BrickState", read_brick_state);
+typed_message!(
     BrickStateArray,
     "duplo_msgs/msg/BrickStateArray",
     read_brick_state_array
 );
-typed_via_fields!(FaultLabel, "duplo_msgs/msg/FaultLabel", read_fault_label);
+typed_message!(FaultLabel, "duplo_msgs/msg/FaultLabel", read_fault_label);
 
-fn read_execution_event(r: &mut Fields<'_, '_>) -> Result<ExecutionEvent, DecodeError> {
+fn read_execution_event(r: &mut Reader<'_, '_>) -> Result<ExecutionEvent, DecodeError> {
     Ok(ExecutionEvent {
         stamp_nanos: r.stamp("stamp")?,
         step: r.u32("step")?,
@@ -236,11 +130,7 @@ fn read_execution_event(r: &mut Fields<'_, '_>) -> Result<ExecutionEvent, Decode
     })
 }
 
-fn read_brick_state_root(r: &mut Fields<'_, '_>) -> Result<BrickState, DecodeError> {
-    read_brick_state(r)
-}
-
-fn read_brick_state(r: &mut Fields<'_, '_>) -> Result<BrickState, DecodeError> {
+fn read_brick_state(r: &mut Reader<'_, '_>) -> Result<BrickState, DecodeError> {
     Ok(BrickState {
         name: r.string("name")?,
         brick_type: r.string("type")?,
@@ -253,7 +143,7 @@ fn read_brick_state(r: &mut Fields<'_, '_>) -> Result<BrickState, DecodeError> {
     })
 }
 
-fn read_brick_state_array(r: &mut Fields<'_, '_>) -> Result<BrickStateArray, DecodeError> {
+fn read_brick_state_array(r: &mut Reader<'_, '_>) -> Result<BrickStateArray, DecodeError> {
     // Four strings (>= 4 bytes each) + 7 float64.
     const MIN_BRICK: usize = 4 * 4 + 56;
     let header = r.header()?;
@@ -266,7 +156,7 @@ fn read_brick_state_array(r: &mut Fields<'_, '_>) -> Result<BrickStateArray, Dec
     Ok(BrickStateArray { header, bricks })
 }
 
-fn read_fault_label(r: &mut Fields<'_, '_>) -> Result<FaultLabel, DecodeError> {
+fn read_fault_label(r: &mut Reader<'_, '_>) -> Result<FaultLabel, DecodeError> {
     Ok(FaultLabel {
         stamp_nanos: r.stamp("stamp")?,
         step: r.u32("step")?,
@@ -283,6 +173,7 @@ mod tests {
 
     use super::super::registry::{ChannelSchema, Registry};
     use super::super::value::Value;
+    use super::super::wire::WireFormat;
     use super::*;
 
     /// Little-endian CDR, enough for the tests (the real writer is `synth::record::cdr`,

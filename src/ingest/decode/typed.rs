@@ -51,41 +51,52 @@ pub struct Reader<'c, 'a> {
 }
 
 impl<'a> Reader<'_, 'a> {
-    fn ctx<T>(&self, r: Result<T, WireError>, field: &str) -> Result<T, DecodeError> {
+    pub(super) fn ctx<T>(&self, r: Result<T, WireError>, field: &str) -> Result<T, DecodeError> {
         r.map_err(|e| e.at(self.type_name, field))
     }
 
-    fn u32(&mut self, field: &str) -> Result<u32, DecodeError> {
+    pub(super) fn f64(&mut self, field: &str) -> Result<f64, DecodeError> {
+        let r = self.c.f64();
+        self.ctx(r, field)
+    }
+
+    /// A sequence length, checked against the bytes left at `min_elem` bytes per element.
+    pub(super) fn seq_len(&mut self, min_elem: usize, field: &str) -> Result<usize, DecodeError> {
+        let r = self.c.seq_len(min_elem, None);
+        self.ctx(r, field)
+    }
+
+    pub(super) fn u32(&mut self, field: &str) -> Result<u32, DecodeError> {
         let r = self.c.u32();
         self.ctx(r, field)
     }
 
-    fn i32(&mut self, field: &str) -> Result<i32, DecodeError> {
+    pub(super) fn i32(&mut self, field: &str) -> Result<i32, DecodeError> {
         let r = self.c.i32();
         self.ctx(r, field)
     }
 
-    fn u8(&mut self, field: &str) -> Result<u8, DecodeError> {
+    pub(super) fn u8(&mut self, field: &str) -> Result<u8, DecodeError> {
         let r = self.c.u8();
         self.ctx(r, field)
     }
 
-    fn string(&mut self, field: &str) -> Result<String, DecodeError> {
+    pub(super) fn string(&mut self, field: &str) -> Result<String, DecodeError> {
         let r = self.c.string(None, false);
         self.ctx(r, field)
     }
 
-    fn bytes(&mut self, field: &str) -> Result<Vec<u8>, DecodeError> {
+    pub(super) fn bytes(&mut self, field: &str) -> Result<Vec<u8>, DecodeError> {
         self.bytes_ref(field).map(<[u8]>::to_vec)
     }
 
     /// A `uint8[]`, borrowed from the message bytes.
-    fn bytes_ref(&mut self, field: &str) -> Result<&'a [u8], DecodeError> {
+    pub(super) fn bytes_ref(&mut self, field: &str) -> Result<&'a [u8], DecodeError> {
         let r = self.c.seq_len(1, None).and_then(|n| self.c.take(n));
         self.ctx(r, field)
     }
 
-    fn f64_seq(&mut self, field: &str) -> Result<Vec<f64>, DecodeError> {
+    pub(super) fn f64_seq(&mut self, field: &str) -> Result<Vec<f64>, DecodeError> {
         let n = {
             let r = self.c.seq_len(8, None);
             self.ctx(r, field)?
@@ -97,14 +108,17 @@ impl<'a> Reader<'_, 'a> {
         Ok(out)
     }
 
-    fn f64_array<const N: usize>(&mut self, field: &str) -> Result<[f64; N], DecodeError> {
+    pub(super) fn f64_array<const N: usize>(
+        &mut self,
+        field: &str,
+    ) -> Result<[f64; N], DecodeError> {
         let mut out = [0.0; N];
         let r = self.c.f64s_into(&mut out);
         self.ctx(r, field)?;
         Ok(out)
     }
 
-    fn string_seq(&mut self, field: &str) -> Result<Vec<String>, DecodeError> {
+    pub(super) fn string_seq(&mut self, field: &str) -> Result<Vec<String>, DecodeError> {
         let n = {
             let r = self.c.seq_len(4, None);
             self.ctx(r, field)?
@@ -113,7 +127,7 @@ impl<'a> Reader<'_, 'a> {
     }
 
     /// `std_msgs/Header` in this wire's flavor.
-    fn header(&mut self) -> Result<Header, DecodeError> {
+    pub(super) fn header(&mut self) -> Result<Header, DecodeError> {
         let seq = match self.c.format() {
             WireFormat::Ros1 => Some(self.u32("header.seq")?),
             WireFormat::Cdr => None,
@@ -128,7 +142,7 @@ impl<'a> Reader<'_, 'a> {
     }
 
     /// ROS 2 `builtin_interfaces/Time` (int32 sec, uint32 nanosec) or ROS 1 `time` (two u32).
-    fn stamp(&mut self, field: &str) -> Result<i64, DecodeError> {
+    pub(super) fn stamp(&mut self, field: &str) -> Result<i64, DecodeError> {
         let sec = match self.c.format() {
             WireFormat::Cdr => i64::from(self.i32(field)?),
             WireFormat::Ros1 => i64::from(self.u32(field)?),
