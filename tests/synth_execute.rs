@@ -315,3 +315,41 @@ fn a_fault_beyond_the_executed_plan_is_an_error() {
         "{err}"
     );
 }
+
+#[test]
+fn every_tier_structure_is_built_by_both_robots() {
+    let mut runs = 0;
+    for tier in 1..=4 {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join(format!("datasets/structures/tier{tier}"));
+        let mut files: Vec<_> = std::fs::read_dir(dir)
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .collect();
+        files.sort();
+        for file in files {
+            let text = std::fs::read_to_string(&file).unwrap();
+            let spec = TargetSpec::from_yaml(&text, Catalog::embedded()).unwrap();
+            for robot in [RobotModel::Ur5, RobotModel::Panda] {
+                let mut c = RunConfig::new(spec.clone(), text.clone(), "t".into());
+                c.robot = robot;
+                let s = simulate(&c, Catalog::embedded())
+                    .unwrap_or_else(|e| panic!("{} {robot:?}: {e}", file.display()));
+                assert_eq!(
+                    s.timeline.status,
+                    RunStatus::Done,
+                    "{} {robot:?}",
+                    file.display()
+                );
+                let targets = target_poses(&c, &s.layout);
+                for (i, want) in targets.iter().enumerate() {
+                    let (pose, attached) = final_pose(&s.timeline, i);
+                    assert_eq!(attached, Attached::Assembly);
+                    assert!((pose.translation.vector - want.translation.vector).norm() < 1e-9);
+                }
+                runs += 1;
+            }
+        }
+    }
+    assert_eq!(runs, 240);
+}

@@ -20,11 +20,12 @@ pub enum SynthError {
     #[error("the target spec has no feasible assembly order ({status}): {reason}")]
     Infeasible { status: String, reason: String },
     /// A motion the arm cannot make.
-    #[error("step {step} (brick {brick:?}), {phase}: {source}")]
+    #[error("step {step} (brick {brick:?}), {phase}, TCP goal ({:.3}, {:.3}, {:.3}) m in base: {source}", goal_m[0], goal_m[1], goal_m[2])]
     Motion {
         step: usize,
         brick: String,
         phase: &'static str,
+        goal_m: [f64; 3],
         #[source]
         source: RobotError,
     },

@@ -35,6 +35,10 @@ pub const ROBOTIQ_TCP_OFFSET_M: f64 = 0.15;
 pub const SLIP_DROP_M: f64 = 0.012;
 /// Extra opening on each side before a grasp (m).
 pub const PREGRASP_CLEARANCE_M: f64 = 0.01;
+/// Halvings of the contact speed tried when a Cartesian move passes too near a singularity.
+const SLOWDOWNS: usize = 3;
+/// Peak joint speed of the joint-space fallback for a contact move (rad/s).
+const CONTACT_JOINT_SPEED_RADPS: f64 = 0.3;
 /// Time the world is still recorded after DONE or FAILED (s).
 pub const TAIL_S: f64 = 0.5;
 
@@ -166,7 +170,14 @@ pub fn tool0_from_tcp(robot: RobotModel) -> Isometry3<f64> {
 fn arm_with_tcp(robot: RobotModel) -> Box<dyn Robot + Send + Sync> {
     match robot {
         RobotModel::Ur5 => Box::new(crate::robot::Ur5::with_tcp(tool0_from_tcp(robot))),
-        RobotModel::Panda => robot.robot(),
+        // More iterations than the default: the transport goals start far from the seed.
+        RobotModel::Panda => Box::new(crate::robot::Panda {
+            ik_config: crate::robot::PandaIkConfig {
+                max_iterations: 1000,
+                ..crate::robot::PandaIkConfig::default()
+            },
+            ..crate::robot::Panda::default()
+        }),
     }
 }
 
@@ -250,7 +261,8 @@ struct Exec<'a> {
     first_motion_ns: Option<i64>,
     last_release_ns: i64,
     out: Timeline,
-    // Current step and brick, for events and errors.
+    // Current step, brick and motion goal, for events and errors.
+    goal: Isometry3<f64>,
     step: usize,
     current_brick: usize,
     phase: &'static str,
@@ -326,10 +338,12 @@ impl<'a> Exec<'a> {
             .get(self.current_brick)
             .map(|b| b.name.clone())
             .unwrap_or_default();
+        let g = self.goal.translation.vector;
         Stop::Error(SynthError::Motion {
             step: self.step,
             brick,
             phase: self.phase,
+            goal_m: [g.x, g.y, g.z],
             source,
         })
     }
@@ -479,9 +493,40 @@ impl<'a> Exec<'a> {
         opening_to: Option<f64>,
         progress: (f64, f64),
     ) -> Flow<()> {
-        let traj = linear_motion(self.arm.as_ref(), &self.q, &goal, &self.config(false))
-            .map_err(|e| self.motion_error(e))?;
+        // Near a singularity a joint would jump between samples: slow down, as a controller
+        // does, up to [`SLOWDOWNS`] times.
+        self.goal = goal;
+        let mut config = self.config(false);
+        let mut traj = linear_motion(self.arm.as_ref(), &self.q, &goal, &config);
+        for _ in 0..SLOWDOWNS {
+            if traj.is_ok() {
+                break;
+            }
+            config.max_speed_mps /= 2.0;
+            config.max_angular_speed_radps /= 2.0;
+            traj = linear_motion(self.arm.as_ref(), &self.q, &goal, &config);
+        }
+        // Still no straight line (a redundant arm's numeric IK can swing through its null
+        // space): a slow joint-space move between the two ends, a few millimetres off the line.
+        let traj = match traj {
+            Ok(t) => t,
+            Err(e) => self
+                .slow_joint_move(&goal)
+                .map_err(|_| self.motion_error(e))?,
+        };
         self.play(traj.samples, opening_to, progress)
+    }
+
+    fn slow_joint_move(
+        &self,
+        goal: &Isometry3<f64>,
+    ) -> Result<crate::robot::JointTrajectory, crate::robot::RobotError> {
+        let q_goal = self.ik_far(goal)?;
+        let config = LinearMotionConfig {
+            max_joint_speed_radps: CONTACT_JOINT_SPEED_RADPS,
+            ..self.config(false)
+        };
+        joint_motion(self.arm.as_ref(), &self.q, &q_goal, &config)
     }
 
     /// IK for a goal far from the current pose: directly, else along the straight line to it
@@ -510,7 +555,22 @@ impl<'a> Exec<'a> {
         if chained.is_ok() {
             return chained;
         }
-        self.arm.ik(goal, self.arm.home_rad()).or(direct)
+        // From home turned towards the goal (the first joint of both arms turns about base z),
+        // then from home itself.
+        // then with the last joint turned either way (a numeric solver stalls at its limits).
+        let mut towards = self.arm.home_rad().to_vec();
+        towards[0] = goal.translation.y.atan2(goal.translation.x);
+        let last = towards.len() - 1;
+        let mut seeds = vec![towards.clone(), self.arm.home_rad().to_vec()];
+        for turn in [-1.2, 1.2] {
+            let mut seed = towards.clone();
+            seed[last] += turn;
+            seeds.push(seed);
+        }
+        seeds
+            .iter()
+            .find_map(|seed| self.arm.ik(goal, seed).ok())
+            .map_or(direct, Ok)
     }
 
     /// A free-space joint move to the configuration reaching `goal`.
@@ -520,6 +580,7 @@ impl<'a> Exec<'a> {
         opening_to: Option<f64>,
         progress: (f64, f64),
     ) -> Flow<()> {
+        self.goal = goal;
         let q_goal = self.ik_far(&goal).map_err(|e| self.motion_error(e))?;
         let traj = joint_motion(self.arm.as_ref(), &self.q, &q_goal, &self.config(true))
             .map_err(|e| self.motion_error(e))?;
@@ -1054,6 +1115,7 @@ pub fn execute(
         step: 0,
         brick: String::new(),
         phase: "home",
+        goal_m: [0.0; 3],
         source: e,
     })?;
     let gripper = settings.robot.gripper();
@@ -1104,6 +1166,7 @@ pub fn execute(
             status: RunStatus::Done,
             manipulation_s: 0.0,
         },
+        goal: tcp,
         step: 0,
         current_brick: 0,
         phase: "PLAN",

@@ -242,9 +242,13 @@ pub fn draw_faults<R: Rng>(rates: &[FaultRate], steps: usize, rng: &mut R) -> Ve
             if rng.random::<f64>() < rate.per_step {
                 let (lo, hi) = rate.magnitude;
                 let mut magnitude = lo + (hi - lo) * rng.random::<f64>();
-                if rate.mode.unit() == MagnitudeUnit::Count {
-                    magnitude = magnitude.round().max(1.0);
-                }
+                magnitude = match rate.mode.unit() {
+                    MagnitudeUnit::Count => magnitude.round().max(1.0),
+                    // A tenth of a millimetre, a tenth of a degree: what a label needs.
+                    MagnitudeUnit::Metres => (magnitude * 1e4).round() / 1e4,
+                    MagnitudeUnit::Degrees => (magnitude * 10.0).round() / 10.0,
+                    MagnitudeUnit::None => 0.0,
+                };
                 offset_drawn |= rate.mode == FaultMode::AccumulatedOffset;
                 out.push(Fault {
                     mode: rate.mode,

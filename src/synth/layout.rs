@@ -1,7 +1,7 @@
 //! Where everything stands at the start of a run: the assembly plate under the target
 //! structure, the pick plate with the loose bricks (drawn, or read from a WorkBenchMark ground
-//! truth file's `initial_blocks`), the staging area where subassemblies are built, and the
-//! camera over the workspace.
+//! truth file's `initial_blocks`) and the staging area where subassemblies are built, along
+//! the pick plate's edge nearest the assembly plate (so both stay well inside the arms' reach).
 //!
 //! Frames: the robot `base` has z up with the table top at z = 0. The `assembly_plate` frame is
 //! the target spec's frame (so spec coordinates are plate coordinates); the plate's studs lie on
@@ -216,6 +216,11 @@ pub fn staging_cells(units: &[Vec<usize>], spec: &TargetSpec) -> [u32; 2] {
     out
 }
 
+/// Rows of pick-plate cells the staging area adds (the unit's cells plus a margin row).
+fn staging_rows(staging: [u32; 2]) -> u32 {
+    if staging == [0, 0] { 0 } else { staging[1] + 1 }
+}
+
 fn pose_in_plate(centre: [f64; 2], z: f64, yaw_rad: f64) -> Isometry3<f64> {
     Isometry3::from_parts(
         Translation3::new(centre[0], centre[1], z),
@@ -242,15 +247,13 @@ pub fn layout<R: Rng>(
         Some(given) => given.to_vec(),
         None => {
             let (slots, size) = draw_loose(spec, rng);
-            let staging_y = if staging[1] > 0 {
-                staging[1] as f64 * p + 0.02
-            } else {
-                0.0
-            };
+            // The pick plate's +y edge faces the assembly plate across the gap; the staging
+            // rows lie along that edge, the loose bricks beyond them.
             let centre_y = structure_centre[1]
                 - half_assembly_y
                 - PLATE_GAP_M
-                - (size[1].max(staging_y) + 2.0 * p) / 2.0;
+                - staging_rows(staging) as f64 * p
+                - (size[1] + 2.0 * p) / 2.0;
             slots
                 .into_iter()
                 .map(|(c, yaw)| LoosePose {
@@ -275,10 +278,9 @@ pub fn layout<R: Rng>(
         ((hi[0] - lo[0]) / p).ceil() as u32 + 2,
         ((hi[1] - lo[1]) / p).ceil() as u32 + 2,
     ];
-    let staging_extra = if staging[0] > 0 { staging[0] + 2 } else { 0 };
     let pick_studs = [
-        loose_cells[0] + staging_extra,
-        loose_cells[1].max(staging[1] + 2),
+        loose_cells[0].max(staging[0] + 2),
+        loose_cells[1] + staging_rows(staging),
     ];
     let pick_top_z = loose.iter().map(|l| l.bottom_z_m).fold(f64::MAX, f64::min) - STUD_HEIGHT_M;
     let plate_from_assembly = Translation3::new(-(lo[0] - p), -(lo[1] - p), -pick_top_z);
@@ -290,7 +292,7 @@ pub fn layout<R: Rng>(
     let assembly_from_pick = plate_from_assembly.inverse();
     let pick_centre_in_assembly = assembly_from_pick
         * nalgebra::Point3::new(
-            loose_cells[0] as f64 * p / 2.0,
+            pick_studs[0] as f64 * p / 2.0,
             pick_studs[1] as f64 * p / 2.0,
             0.0,
         );
@@ -322,7 +324,10 @@ pub fn layout<R: Rng>(
         base_from_pick_plate,
         assembly_grid: assembly,
         pick_grid,
-        staging_min_cell: [loose_cells[0] as i32 + 1, 1],
+        staging_min_cell: [
+            (pick_studs[0] - staging[0]) as i32 / 2,
+            loose_cells[1] as i32,
+        ],
         initial,
         pitch_m: p,
     })
