@@ -2,7 +2,8 @@
 //! structures of `datasets/structures/tier1..4`, each run once with the campaign profile's robot,
 //! speeds and fault rates, one seed per run, written as `DIR/tierK/<spec>.mcap` with a
 //! `DIR/campaign.csv` manifest (one row per run: file, tier, spec, robot, profile, seed, status,
-//! duration, faults).
+//! duration, faults). A run the arm cannot make (a motion error) is listed with status
+//! `error: …` and no file; bad input stops the campaign.
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -131,7 +132,23 @@ pub fn run_campaign(
             message: e.to_string(),
         })?;
         let file = dir.join(format!("{name}.mcap"));
-        let summary = synthesize(&run, catalog, &file, frame_progress)?;
+        // A run the arm cannot make is a row of the campaign, not the end of it.
+        let summary = match synthesize(&run, catalog, &file, frame_progress) {
+            Ok(summary) => summary,
+            Err(e @ SynthError::Motion { .. }) => RunSummary {
+                path: file.clone(),
+                status: format!("error: {e}").replace(',', ";"),
+                duration_s: 0.0,
+                manipulation_s: 0.0,
+                steps: 0,
+                frames: 0,
+                joint_states: 0,
+                events: 0,
+                faults: Vec::new(),
+                bytes: 0,
+            },
+            Err(e) => return Err(e),
+        };
         runs.push(CampaignRun {
             file: PathBuf::from(format!("tier{tier}/{name}.mcap")),
             tier: *tier,

@@ -27,7 +27,7 @@ pub enum SynthError {
         phase: &'static str,
         goal_m: [f64; 3],
         #[source]
-        source: RobotError,
+        source: Box<RobotError>,
     },
     #[error("{}: {message}", path.display())]
     Io { path: PathBuf, message: String },

@@ -344,7 +344,7 @@ impl<'a> Exec<'a> {
             brick,
             phase: self.phase,
             goal_m: [g.x, g.y, g.z],
-            source,
+            source: Box::new(source),
         })
     }
 
@@ -1116,7 +1116,7 @@ pub fn execute(
         brick: String::new(),
         phase: "home",
         goal_m: [0.0; 3],
-        source: e,
+        source: Box::new(e),
     })?;
     let gripper = settings.robot.gripper();
     let rate = arm.joint_state_rate_hz();
