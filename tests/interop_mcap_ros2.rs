@@ -9,7 +9,9 @@
 //! The peers come from `tests/requirements.txt` (`scripts/test` installs them into `.venv` and
 //! exports `DUPLO_PYTHON`). A missing peer fails this test; it is never skipped.
 
-use std::path::{Path, PathBuf};
+mod common;
+
+use std::path::Path;
 use std::process::Command;
 
 use duplo_batch::ingest::decode::{
@@ -18,26 +20,9 @@ use duplo_batch::ingest::decode::{
 use duplo_batch::ingest::{self, OpenOptions, ReadFilter, Recording};
 use serde_json::Value;
 
-fn python() -> PathBuf {
-    let py = std::env::var_os("DUPLO_PYTHON")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join(".venv/bin/python"));
-    let ok = Command::new(&py)
-        .args(["-c", "import mcap, mcap_ros2.writer, numpy"])
-        .status()
-        .map(|s| s.success())
-        .unwrap_or(false);
-    assert!(
-        ok,
-        "Python peers (mcap, mcap-ros2-support, numpy) missing at {}: run ./scripts/test (it installs tests/requirements.txt into .venv and sets DUPLO_PYTHON)",
-        py.display()
-    );
-    py
-}
-
 fn write_with_mcap_ros2(path: &Path, compression: &str) -> Value {
     let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/interop/write_mcap_ros2.py");
-    let out = Command::new(python())
+    let out = Command::new(common::python("mcap, mcap_ros2.writer, numpy"))
         .arg(script)
         .arg(path)
         .arg(compression)

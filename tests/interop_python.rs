@@ -6,6 +6,8 @@
 //! The peers come from `tests/requirements.txt`, installed into `.venv` by `scripts/test`, which
 //! exports `DUPLO_PYTHON`. A missing peer fails this test; it is never skipped.
 
+mod common;
+
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -14,26 +16,9 @@ use duplo_batch::ingest::{self, Format, OpenOptions, ReadFilter};
 use serde_json::Value;
 use sha2::{Digest, Sha256};
 
-fn python() -> PathBuf {
-    let py = std::env::var_os("DUPLO_PYTHON")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join(".venv/bin/python"));
-    let ok = Command::new(&py)
-        .args(["-c", "import rosbags, mcap"])
-        .status()
-        .map(|s| s.success())
-        .unwrap_or(false);
-    assert!(
-        ok,
-        "Python peers missing at {}: run ./scripts/test (it installs tests/requirements.txt into .venv and sets DUPLO_PYTHON)",
-        py.display()
-    );
-    py
-}
-
 fn write_with_peers(dir: &Path) -> Value {
     let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/interop/write_recordings.py");
-    let out = Command::new(python())
+    let out = Command::new(common::python("rosbags, mcap"))
         .arg(script)
         .arg(dir)
         .output()

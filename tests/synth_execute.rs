@@ -3,6 +3,7 @@
 //! 0 4x2_brick_3, 1 2x2_brick_2, 2-3 the unit's bricks built on the staging area
 //! (2x2_brick_1, 2x2_brick_9), 4 the unit, 5 2x2_brick_4, 6 2x2_brick_7, 7 2x2_brick_5.
 
+use duplo_batch::ingest::decode::ExecutionEvent;
 use duplo_batch::model::{Catalog, TargetSpec};
 use duplo_batch::robot::{GripperModel, RobotModel, gripper::DEFAULT_GRASP_COMPLIANCE_M};
 use duplo_batch::synth::SynthError;
@@ -11,17 +12,10 @@ use duplo_batch::synth::fault::{Fault, FaultMode};
 use duplo_batch::synth::run::{RunConfig, Simulation, simulate, target_poses};
 use nalgebra::{Isometry3, Vector3};
 
-const STATES: [&str; 9] = [
-    "PERCEIVE",
-    "PREGRASP",
-    "DESCENDTOGRASP",
-    "GRASP",
-    "LIFT",
-    "PREPLACE",
-    "DESCENDTOPLACE",
-    "RELEASE",
-    "RETREAT",
-];
+/// One cycle: the definition's states without PLAN, DONE and FAILED.
+fn cycle() -> &'static [&'static str] {
+    &ExecutionEvent::STATES[1..10]
+}
 
 fn reference_config() -> RunConfig {
     let text = duplo_batch::REFERENCE_7_YAML.to_string();
@@ -55,11 +49,11 @@ fn tilt_deg(pose: &Isometry3<f64>) -> f64 {
         .to_degrees()
 }
 
-fn step_events(t: &Timeline, step: u32) -> Vec<(&'static str, u32, &'static str)> {
+fn step_events(t: &Timeline, step: u32) -> Vec<(&str, u32, &str)> {
     t.events
         .iter()
-        .filter(|e| e.step == step && !matches!(e.state, "PLAN" | "DONE" | "FAILED"))
-        .map(|e| (e.state, e.attempt, e.result))
+        .filter(|e| e.step == step && !matches!(e.state.as_str(), "PLAN" | "DONE" | "FAILED"))
+        .map(|e| (e.state.as_str(), e.attempt, e.result.as_str()))
         .collect()
 }
 
@@ -85,9 +79,13 @@ fn clean_run_builds_the_target_with_consistent_streams() {
         assert_eq!(t.events.last().unwrap().state, "DONE");
         for step in 0..8 {
             let ev: Vec<_> = step_events(t, step).into_iter().map(|e| e.0).collect();
-            assert_eq!(ev, STATES, "{robot:?} step {step}");
+            assert_eq!(ev, cycle(), "{robot:?} step {step}");
         }
-        assert!(t.events.windows(2).all(|w| w[0].t_ns <= w[1].t_ns));
+        assert!(
+            t.events
+                .windows(2)
+                .all(|w| w[0].stamp_nanos <= w[1].stamp_nanos)
+        );
         // Joint states at the arm's rate; FK of the arm joints is the recorded TCP.
         let arm = robot.robot();
         let dt = (1e9 / arm.joint_state_rate_hz()).round() as i64;
@@ -179,8 +177,8 @@ fn missed_grasp_closes_on_nothing_and_retries() {
     );
     assert_eq!(t.faults.len(), 1);
     assert_eq!(
-        (t.faults[0].step, t.faults[0].mode),
-        (1, FaultMode::MissedGrasp)
+        (t.faults[0].step, t.faults[0].mode.as_str()),
+        (1, FaultMode::MissedGrasp.name())
     );
     // More misses than the profile's retries fail the step and the run.
     let s = with_faults(&["missed_grasp@1:5"]);
@@ -300,7 +298,7 @@ fn timeout_stops_the_run_at_its_time_limit() {
     assert!(matches!(&t.status, RunStatus::Failed(d) if d.contains("timeout")));
     let failed = t.events.last().unwrap();
     assert_eq!(failed.state, "FAILED");
-    assert!(((failed.t_ns - t.start_ns) as f64 / 1e9 - 200.0).abs() < 0.01);
+    assert!(((failed.stamp_nanos - t.start_ns) as f64 / 1e9 - 200.0).abs() < 0.01);
 }
 
 #[test]

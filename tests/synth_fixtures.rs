@@ -367,7 +367,7 @@ fn python_rosbags_decodes_a_fixture_like_ours() {
 
 #[test]
 fn python_mcap_reads_every_record_and_the_summary_agrees() {
-    let python = std::env::var("DUPLO_PYTHON").expect("DUPLO_PYTHON is set by scripts/test");
+    let python = common::python("mcap, mcap_ros2, rosbags, numpy");
     let path = fixture_path("tier2-panda-missed-grasp");
     let out = Command::new(python)
         .arg(root().join("tests/peers/synth_record_read.py"))

@@ -10,6 +10,8 @@
 //! The peers come from `tests/requirements.txt` (`DUPLO_PYTHON`, set by `scripts/test`). A
 //! missing peer fails these tests; they are never skipped.
 
+mod common;
+
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -41,23 +43,6 @@ const UR5_JOINTS: [&str; 7] = [
     "finger_joint",
 ];
 const TARGET_YAML: &[u8] = b"blocks:\n  - {name: b1, type: brick_2x4, color: red, pos: [0.0, 0.0, 0.0], rotation: [0, 0, 0]}\n";
-
-fn python() -> PathBuf {
-    let py = std::env::var_os("DUPLO_PYTHON")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join(".venv/bin/python"));
-    let ok = Command::new(&py)
-        .args(["-c", "import rosbags, mcap, mcap_ros2, numpy"])
-        .status()
-        .map(|s| s.success())
-        .unwrap_or(false);
-    assert!(
-        ok,
-        "Python peers missing at {}: run ./scripts/test (it installs tests/requirements.txt into .venv and sets DUPLO_PYTHON)",
-        py.display()
-    );
-    py
-}
 
 /// One recorded message of any type the synth writes (a test table: size does not matter).
 #[derive(Debug, Clone, PartialEq)]
@@ -553,7 +538,7 @@ fn diff(got: &Value, want: &Value, path: &str, out: &mut Vec<String>) {
 
 fn run_peer(path: &Path) -> Value {
     let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/peers/synth_record_read.py");
-    let out = Command::new(python())
+    let out = Command::new(common::python("rosbags, mcap, mcap_ros2, numpy"))
         .arg(script)
         .arg(path)
         .output()

@@ -23,6 +23,8 @@ use rand_chacha::ChaCha8Rng;
 use crate::robot::{GripperModel, LinearMotionConfig, Robot, RobotModel, TimeScaling};
 use crate::robot::{gripper::DEFAULT_GRASP_COMPLIANCE_M, joint_motion, linear_motion, panda};
 
+use crate::ingest::decode::{ExecutionEvent, FaultLabel};
+
 use super::SynthError;
 use super::actions::{Action, Destination};
 use super::fault::{Fault, FaultMode};
@@ -80,18 +82,6 @@ pub struct JointRow {
     pub opening_m: f64,
 }
 
-/// One `/assembly/event`.
-#[derive(Debug, Clone, PartialEq)]
-pub struct EventRow {
-    pub t_ns: i64,
-    pub step: u32,
-    pub brick: String,
-    pub state: &'static str,
-    pub attempt: u32,
-    pub result: &'static str,
-    pub detail: String,
-}
-
 /// The world at one camera frame.
 #[derive(Debug, Clone, PartialEq)]
 pub struct FrameRow {
@@ -101,17 +91,6 @@ pub struct FrameRow {
     pub opening_m: f64,
     /// Specular glare spots in view (base frame).
     pub glare: Vec<[f64; 3]>,
-}
-
-/// One `/gt/fault`.
-#[derive(Debug, Clone, PartialEq)]
-pub struct FaultRow {
-    pub t_ns: i64,
-    pub step: u32,
-    pub brick: String,
-    pub mode: FaultMode,
-    pub magnitude: f64,
-    pub detail: String,
 }
 
 /// How the run ended.
@@ -128,9 +107,11 @@ pub struct Timeline {
     pub end_ns: i64,
     pub joint_names: Vec<String>,
     pub joints: Vec<JointRow>,
-    pub events: Vec<EventRow>,
+    /// `/assembly/event`, as published.
+    pub events: Vec<ExecutionEvent>,
     pub frames: Vec<FrameRow>,
-    pub faults: Vec<FaultRow>,
+    /// `/gt/fault`, as published.
+    pub faults: Vec<FaultLabel>,
     pub status: RunStatus,
     /// First motion command to last release (s).
     pub manipulation_s: f64,
@@ -410,13 +391,13 @@ impl<'a> Exec<'a> {
                 .unwrap_or_default()
         };
         self.phase = state;
-        self.out.events.push(EventRow {
-            t_ns: self.t_ns,
+        self.out.events.push(ExecutionEvent {
+            stamp_nanos: self.t_ns,
             step: step as u32,
             brick,
-            state,
+            state: state.to_string(),
             attempt,
-            result,
+            result: result.to_string(),
             detail,
         });
     }
@@ -665,11 +646,11 @@ struct Aim {
 
 impl<'a> Exec<'a> {
     fn label(&mut self, step: usize, brick: usize, fault: &Fault, detail: String) {
-        self.out.faults.push(FaultRow {
-            t_ns: self.t_ns,
+        self.out.faults.push(FaultLabel {
+            stamp_nanos: self.t_ns,
             step: step as u32,
             brick: self.bricks[brick].name.clone(),
-            mode: fault.mode,
+            mode: fault.mode.name().to_string(),
             magnitude: fault.magnitude,
             detail,
         });

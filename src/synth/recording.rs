@@ -12,7 +12,7 @@ use std::path::{Path, PathBuf};
 
 use nalgebra::Isometry3;
 
-use crate::ingest::decode::duplo::{BrickState, BrickStateArray, ExecutionEvent, FaultLabel, Pose};
+use crate::ingest::decode::duplo::{BrickState, BrickStateArray, Pose};
 use crate::ingest::decode::typed::{
     CameraInfo, Header, Image, JointState, RegionOfInterest, TfMessage, TransformStamped,
 };
@@ -379,13 +379,13 @@ fn merged_order(t: &Timeline) -> Vec<(i64, Item)> {
         t.faults
             .iter()
             .enumerate()
-            .map(|(i, f)| (f.t_ns, Item::Fault(i))),
+            .map(|(i, f)| (f.stamp_nanos, Item::Fault(i))),
     );
     items.extend(
         t.events
             .iter()
             .enumerate()
-            .map(|(i, e)| (e.t_ns, Item::Event(i))),
+            .map(|(i, e)| (e.stamp_nanos, Item::Event(i))),
     );
     items.extend(
         t.joints
@@ -518,31 +518,8 @@ pub fn write_recording(
                 )?;
                 progress.advance(1);
             }
-            Item::Event(i) => {
-                let e = &t.events[i];
-                let msg = ExecutionEvent {
-                    stamp_nanos: e.t_ns,
-                    step: e.step,
-                    brick: e.brick.clone(),
-                    state: e.state.to_string(),
-                    attempt: e.attempt,
-                    result: e.result.to_string(),
-                    detail: e.detail.clone(),
-                };
-                rec.write(topics::EVENT, t_ns, &msg)?;
-            }
-            Item::Fault(i) => {
-                let f = &t.faults[i];
-                let msg = FaultLabel {
-                    stamp_nanos: f.t_ns,
-                    step: f.step,
-                    brick: f.brick.clone(),
-                    mode: f.mode.name().to_string(),
-                    magnitude: f.magnitude,
-                    detail: f.detail.clone(),
-                };
-                rec.write(topics::GT_FAULT, t_ns, &msg)?;
-            }
+            Item::Event(i) => rec.write(topics::EVENT, t_ns, &t.events[i])?,
+            Item::Fault(i) => rec.write(topics::GT_FAULT, t_ns, &t.faults[i])?,
         }
     }
     let written = rec.finish()?;

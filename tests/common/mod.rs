@@ -3,6 +3,7 @@
 
 #![allow(dead_code)]
 
+use std::path::{Path, PathBuf};
 use std::process::Command;
 
 use anyhow::{Context, Result, bail};
@@ -144,4 +145,24 @@ pub fn channel(case: &Case) -> ChannelSchema<'_> {
         schema_encoding: &case.schema_encoding,
         schema: case.schema.as_bytes(),
     }
+}
+
+/// The Python of the peer tools (`DUPLO_PYTHON`, set by `scripts/test`; else the repository's
+/// `.venv`), checked to import `modules` (e.g. `"rosbags, mcap"`). A missing peer fails the
+/// test that asked; it is never skipped.
+pub fn python(modules: &str) -> PathBuf {
+    let py = std::env::var_os("DUPLO_PYTHON")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join(".venv/bin/python"));
+    let ok = Command::new(&py)
+        .args(["-c", &format!("import {modules}")])
+        .status()
+        .map(|s| s.success())
+        .unwrap_or(false);
+    assert!(
+        ok,
+        "Python peers ({modules}) missing at {}: run ./scripts/test (it installs tests/requirements.txt into .venv and sets DUPLO_PYTHON)",
+        py.display()
+    );
+    py
 }
