@@ -1157,6 +1157,15 @@ pub fn execute(
 }
 
 impl<'a> Exec<'a> {
+    fn go_home(&mut self) -> Flow<()> {
+        self.phase = "home";
+        let home = self
+            .arm
+            .fk(self.arm.home_rad())
+            .map_err(|e| self.motion_error(e))?;
+        self.joint_to(home, None, (1.0, 1.0))
+    }
+
     fn run(&mut self, actions: &[Action]) -> Result<(), SynthError> {
         self.record_sample().map_err(stop_to_error)?;
         let p = self.settings.profile.clone();
@@ -1171,6 +1180,10 @@ impl<'a> Exec<'a> {
                     break;
                 }
             }
+        }
+        // The structure is built: the arm goes home, out of the camera's view of it.
+        if status.is_ok() {
+            status = self.go_home();
         }
         let last_step = self.step;
         match status {
