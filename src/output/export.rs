@@ -18,7 +18,7 @@ use super::run_id::run_id;
 use super::schema::{TableMeta, message_fields, table_schema};
 use super::writer::{BatchLimits, MAX_MESSAGE_BYTES, TopicWriter, WriterStats};
 use crate::ingest::decode::{ChannelSchema, Decoder, Registry};
-use crate::ingest::{Channel, RawMessage, ReadFilter, Recording};
+use crate::ingest::{Channel, MessageRef, ReadFilter, Recording};
 
 /// What to export.
 #[derive(Debug, Clone, Default, PartialEq, Eq)]
@@ -357,7 +357,8 @@ impl Export<'_> {
         }
         let recording = self.recording;
         let mut messages = recording.messages(&self.filter());
-        for message in messages.by_ref() {
+        // Lent messages: no payload copy (images are most of a recording's bytes).
+        while let Some(message) = messages.next_ref() {
             self.take(message?)?;
         }
         let warnings = messages.into_warnings();
@@ -366,7 +367,7 @@ impl Export<'_> {
         Ok(())
     }
 
-    fn take(&mut self, message: RawMessage) -> Result<(), OutputError> {
+    fn take(&mut self, message: MessageRef<'_>) -> Result<(), OutputError> {
         let Some(Some(sink)) = self.sinks.get(message.channel) else {
             return Ok(());
         };
@@ -378,7 +379,7 @@ impl Export<'_> {
             ))
         } else {
             sink.decoder
-                .decode(&message.data)
+                .decode(message.data)
                 .map_err(|e| e.to_string())
         };
         match decoded {
