@@ -208,6 +208,23 @@ fn fixtures_carry_every_topic_at_its_rate_with_attachment_and_metadata() {
             children,
             ["camera_color_optical_frame", "assembly_plate", "pick_plate"]
         );
+        // /tf_static is latched (transient local) for `ros2 bag play`; the rest volatile.
+        for ch in rec.channels() {
+            let qos = &ch.metadata["offered_qos_profiles"];
+            let latched = ch.topic == "/tf_static";
+            assert_eq!(
+                qos.contains("durability: 1\n"),
+                latched,
+                "{name} {}: {qos}",
+                ch.topic
+            );
+            assert_eq!(
+                qos.contains("durability: 2\n"),
+                !latched,
+                "{name} {}: {qos}",
+                ch.topic
+            );
+        }
         // The attachment is the spec as given; the metadata says how the run was made.
         let spec_arg = args
             .iter()

@@ -378,9 +378,7 @@ impl Export<'_> {
                 message.data.len()
             ))
         } else {
-            sink.decoder
-                .decode(message.data)
-                .map_err(|e| e.to_string())
+            sink.decoder.decode(message.data).map_err(|e| e.to_string())
         };
         match decoded {
             Ok(value) => {

@@ -363,6 +363,48 @@ fn status_text(status: &RunStatus) -> String {
     }
 }
 
+/// The QoS a publisher offers, as rosbag2 (Humble) records it in the channel metadata
+/// `offered_qos_profiles`: rmw enum values (history 1 keep_last; reliability 1 reliable;
+/// durability 1 transient_local, 2 volatile; liveliness 1 automatic), infinite durations.
+fn offered_qos(depth: u32, transient_local: bool) -> String {
+    const INFINITE: &str = "\n    sec: 9223372036\n    nsec: 854775807";
+    format!(
+        "- history: 1\n  depth: {depth}\n  reliability: 1\n  durability: {}\n  deadline:{INFINITE}\n  lifespan:{INFINITE}\n  liveliness: 1\n  liveliness_lease_duration:{INFINITE}\n  avoid_ros_namespace_conventions: false",
+        if transient_local { 1 } else { 2 }
+    )
+}
+
+/// Channel metadata of every topic: `/tf_static` latched (transient local, depth 1), as
+/// tf2_ros's static broadcaster offers it, so that `ros2 bag play` serves it to late
+/// subscribers; the rest reliable and volatile.
+fn qos_metadata() -> BTreeMap<String, BTreeMap<String, String>> {
+    let all = [
+        topics::COLOR,
+        topics::COLOR_INFO,
+        topics::DEPTH,
+        topics::DEPTH_INFO,
+        topics::JOINT_STATES,
+        topics::TF,
+        topics::TF_STATIC,
+        topics::EVENT,
+        topics::GT_BRICKS,
+        topics::GT_FAULT,
+    ];
+    all.iter()
+        .map(|&topic| {
+            let qos = if topic == topics::TF_STATIC {
+                offered_qos(1, true)
+            } else {
+                offered_qos(if topic == topics::TF { 100 } else { 10 }, false)
+            };
+            (
+                topic.to_string(),
+                BTreeMap::from([("offered_qos_profiles".to_string(), qos)]),
+            )
+        })
+        .collect()
+}
+
 /// A message of the merged stream, in log-time order.
 #[derive(Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
 enum Item {
@@ -435,6 +477,7 @@ pub fn write_recording(
             path,
             &RecorderOptions {
                 zstd_level: config.zstd_level,
+                channel_metadata: qos_metadata(),
                 ..RecorderOptions::default()
             },
         )?,

@@ -37,6 +37,9 @@ pub struct RecorderOptions {
     /// identity: zstd's multi-threaded frames differ from single-threaded ones, so it is fixed
     /// here rather than taken from the machine.
     pub compression_threads: u32,
+    /// Channel metadata by topic, written when the topic's channel is registered (the ROS 2
+    /// profile's `offered_qos_profiles`, for instance).
+    pub channel_metadata: BTreeMap<String, BTreeMap<String, String>>,
 }
 
 impl Default for RecorderOptions {
@@ -46,6 +49,7 @@ impl Default for RecorderOptions {
             chunk_size_bytes: 4 << 20,
             profile: "ros2".into(),
             compression_threads: 0,
+            channel_metadata: BTreeMap::new(),
         }
     }
 }
@@ -131,6 +135,7 @@ pub struct Recorder {
     writer: Option<McapWriter>,
     schemas: BTreeMap<String, u16>,
     topics: BTreeMap<String, TopicState>,
+    channel_metadata: BTreeMap<String, BTreeMap<String, String>>,
 }
 
 /// `<path>.tmp`, beside the final file so the rename stays on one file system.
@@ -213,6 +218,7 @@ impl Recorder {
             writer: Some(writer),
             schemas: BTreeMap::new(),
             topics: BTreeMap::new(),
+            channel_metadata: opts.channel_metadata.clone(),
         })
     }
 
@@ -354,8 +360,13 @@ impl Recorder {
             return Ok(state.channel_id);
         }
         let schema_id = self.schema_for(topic, type_name)?;
+        let metadata = self
+            .channel_metadata
+            .get(topic)
+            .cloned()
+            .unwrap_or_default();
         let channel_id = writer_of(&mut self.writer, &self.path)?
-            .add_channel(schema_id, topic, "cdr", &BTreeMap::new())
+            .add_channel(schema_id, topic, "cdr", &metadata)
             .map_err(|source| mcap_error(&self.path, source))?;
         self.topics.insert(
             topic.to_owned(),
