@@ -26,7 +26,7 @@ fn reference_config() -> RunConfig {
 fn with_faults(faults: &[&str]) -> Simulation {
     let mut c = reference_config();
     c.faults = faults.iter().map(|f| Fault::parse(f).unwrap()).collect();
-    simulate(&c, Catalog::embedded()).unwrap()
+    simulate(&c).unwrap()
 }
 
 fn index(name: &str) -> usize {
@@ -62,7 +62,7 @@ fn clean_run_builds_the_target_with_consistent_streams() {
     for robot in [RobotModel::Ur5, RobotModel::Panda] {
         let mut c = reference_config();
         c.robot = robot;
-        let s = simulate(&c, Catalog::embedded()).unwrap();
+        let s = simulate(&c).unwrap();
         let t = &s.timeline;
         assert_eq!(t.status, RunStatus::Done, "{robot:?}");
         assert_eq!(s.actions.len(), 8);
@@ -149,7 +149,7 @@ fn same_inputs_give_the_same_timeline() {
     assert_eq!(a.timeline, b.timeline);
     let mut c = reference_config();
     c.seed = 1;
-    let other = simulate(&c, Catalog::embedded()).unwrap();
+    let other = simulate(&c).unwrap();
     assert_ne!(other.layout.initial, a.layout.initial);
 }
 
@@ -305,7 +305,7 @@ fn timeout_stops_the_run_at_its_time_limit() {
 fn a_fault_beyond_the_executed_plan_is_an_error() {
     let mut c = reference_config();
     c.faults = vec![Fault::parse("missed_grasp@8").unwrap()];
-    let err = simulate(&c, Catalog::embedded()).unwrap_err();
+    let err = simulate(&c).unwrap_err();
     assert!(matches!(err, SynthError::Fault { .. }));
     assert!(
         err.to_string()
@@ -331,8 +331,8 @@ fn every_tier_structure_is_built_by_both_robots() {
             for robot in [RobotModel::Ur5, RobotModel::Panda] {
                 let mut c = RunConfig::new(spec.clone(), text.clone(), "t".into());
                 c.robot = robot;
-                let s = simulate(&c, Catalog::embedded())
-                    .unwrap_or_else(|e| panic!("{} {robot:?}: {e}", file.display()));
+                let s =
+                    simulate(&c).unwrap_or_else(|e| panic!("{} {robot:?}: {e}", file.display()));
                 assert_eq!(
                     s.timeline.status,
                     RunStatus::Done,

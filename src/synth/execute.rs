@@ -460,9 +460,7 @@ impl<'a> Exec<'a> {
                 held.extra = self.in_hand.at(pr);
             }
             self.tick()?;
-            if self.check_slip_drop(pr)? {
-                // The brick is gone; keep moving (the FSM notices at the end of the phase).
-            }
+            self.check_slip_drop(pr);
         }
         Ok(())
     }
@@ -568,35 +566,40 @@ impl<'a> Exec<'a> {
         self.play(traj.samples, opening_to, progress)
     }
 
-    /// The slide of `grasp_slip` reaching [`SLIP_DROP_M`]: the brick falls onto what is below.
-    fn check_slip_drop(&mut self, progress: f64) -> Flow<bool> {
+    /// The slide of `grasp_slip` reaching [`SLIP_DROP_M`]: the brick falls onto what is below
+    /// and the fingers close on nothing (the FSM notices at the end of the phase).
+    fn check_slip_drop(&mut self, progress: f64) {
         let InHand::Slide { metres } = self.in_hand else {
-            return Ok(false);
+            return;
         };
-        if self.held.is_none() || metres * progress.clamp(0.0, 1.0) < SLIP_DROP_M {
-            return Ok(false);
+        if metres * progress.clamp(0.0, 1.0) < SLIP_DROP_M {
+            return;
         }
-        let held = self.held.take().unwrap_or(Held {
-            bricks: vec![],
-            tcp_from_body: vec![],
-            extra: Isometry3::identity(),
-        });
+        let Some(held) = self.held.take() else {
+            return;
+        };
         for &b in &held.bricks {
             let pose = self.world[b].base_from_body;
             let yaw = pose.rotation.euler_angles().2;
-            let bottom = self.settings.base_from_assembly_plate.translation.z + STUD_HEIGHT_M;
-            let h = self.bricks[b].height_m;
-            self.world[b] = BrickPose {
-                base_from_body: Isometry3::from_parts(
-                    Translation3::new(pose.translation.x, pose.translation.y, bottom + h / 2.0),
-                    UnitQuaternion::from_axis_angle(&Vector3::z_axis(), yaw),
-                ),
-                attached: Attached::Loose,
-            };
+            self.lay_loose(b, pose.translation.x, pose.translation.y, yaw);
         }
         self.in_hand = InHand::None;
         self.opening_m = 0.0;
-        Ok(true)
+    }
+
+    /// Brick `b` comes to rest flat and loose at (x, y) in `base`, on the stud tops at the
+    /// plates' height, turned `yaw` about z.
+    fn lay_loose(&mut self, b: usize, x: f64, y: f64, yaw: f64) {
+        let z = self.settings.base_from_assembly_plate.translation.z
+            + STUD_HEIGHT_M
+            + self.bricks[b].height_m / 2.0;
+        self.world[b] = BrickPose {
+            base_from_body: Isometry3::from_parts(
+                Translation3::new(x, y, z),
+                UnitQuaternion::from_axis_angle(&Vector3::z_axis(), yaw),
+            ),
+            attached: Attached::Loose,
+        };
     }
 
     fn faults_at(&self, step: usize) -> Vec<Fault> {
@@ -851,7 +854,6 @@ impl<'a> Exec<'a> {
     /// The press knocks up to `count` of the placed bricks (latest first, never one that
     /// carries another) off the structure: they land flat beside it.
     fn topple(&mut self, count: usize, placed: &[usize], keep: &[usize]) -> usize {
-        let plate = self.settings.base_from_assembly_plate;
         let assembly: Vec<usize> = placed
             .iter()
             .copied()
@@ -881,20 +883,12 @@ impl<'a> Exec<'a> {
             }
             let dir_angle = self.rng.random_range(-PI..PI);
             let r = 0.08 + self.rng.random_range(0.0..0.04);
-            let h = self.bricks[b].height_m;
-            let z = plate.translation.z + STUD_HEIGHT_M + h / 2.0;
             let yaw = self.rng.random_range(-PI..PI);
-            self.world[b] = BrickPose {
-                base_from_body: Isometry3::from_parts(
-                    Translation3::new(
-                        centre.x + r * dir_angle.cos(),
-                        centre.y + r * dir_angle.sin(),
-                        z,
-                    ),
-                    UnitQuaternion::from_axis_angle(&Vector3::z_axis(), yaw),
-                ),
-                attached: Attached::Loose,
-            };
+            let (x, y) = (
+                centre.x + r * dir_angle.cos(),
+                centre.y + r * dir_angle.sin(),
+            );
+            self.lay_loose(b, x, y, yaw);
             knocked += 1;
         }
         knocked

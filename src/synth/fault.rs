@@ -124,20 +124,29 @@ impl fmt::Display for FaultMode {
     }
 }
 
+impl FaultMode {
+    /// The mode of a name, or why there is none.
+    fn from_name(name: &str) -> Result<FaultMode, String> {
+        FaultMode::ALL
+            .into_iter()
+            .find(|m| m.name() == name)
+            .ok_or_else(|| {
+                format!(
+                    "unknown mode (one of {})",
+                    FaultMode::ALL.map(FaultMode::name).join(", ")
+                )
+            })
+    }
+}
+
 impl FromStr for FaultMode {
     type Err = SynthError;
 
     fn from_str(s: &str) -> Result<Self, Self::Err> {
-        FaultMode::ALL
-            .into_iter()
-            .find(|m| m.name() == s)
-            .ok_or_else(|| SynthError::Fault {
-                spec: s.to_string(),
-                message: format!(
-                    "unknown mode (one of {})",
-                    FaultMode::ALL.map(FaultMode::name).join(", ")
-                ),
-            })
+        FaultMode::from_name(s).map_err(|message| SynthError::Fault {
+            spec: s.to_string(),
+            message,
+        })
     }
 }
 
@@ -160,10 +169,7 @@ impl Fault {
         let (mode, rest) = text
             .split_once('@')
             .ok_or_else(|| bad("expected MODE@STEP[:MAG]".into()))?;
-        let mode: FaultMode = mode.trim().parse().map_err(|e: SynthError| match e {
-            SynthError::Fault { message, .. } => bad(message),
-            other => other,
-        })?;
+        let mode = FaultMode::from_name(mode.trim()).map_err(bad)?;
         let (step, magnitude) = match rest.split_once(':') {
             Some((s, m)) => (s, Some(m)),
             None => (rest, None),

@@ -12,7 +12,7 @@ use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use rand::{Rng, RngExt};
 use serde::Deserialize;
 
-use crate::model::{Catalog, TargetSpec, yaml::parse_yaml};
+use crate::model::{TargetSpec, yaml::parse_yaml};
 
 use super::SynthError;
 use super::scene::{PLATE_THICKNESS_M, STUD_HEIGHT_M};
@@ -61,9 +61,6 @@ pub struct Layout {
 #[derive(Debug, Clone, Deserialize)]
 struct InitialBlock {
     name: String,
-    #[serde(default)]
-    #[allow(dead_code)]
-    r#type: Option<String>,
     pos: [f64; 3],
     #[serde(default)]
     rotation: Option<[f64; 3]>,
@@ -233,11 +230,10 @@ fn pose_in_plate(centre: [f64; 2], z: f64, yaw_rad: f64) -> Isometry3<f64> {
 /// footprint the pick plate must also hold ([0, 0] for a plan without units).
 pub fn layout<R: Rng>(
     spec: &TargetSpec,
-    catalog: &Catalog,
     initial: Option<&[LoosePose]>,
     staging: [u32; 2],
     rng: &mut R,
-) -> Result<Layout, SynthError> {
+) -> Layout {
     let p = spec.stud_pitch_m;
     let assembly = assembly_grid(spec);
     let structure_centre = assembly.centre_m(p);
@@ -314,12 +310,11 @@ pub fn layout<R: Rng>(
         .iter()
         .zip(&spec.bricks)
         .map(|(l, b)| {
-            let _ = catalog;
             base_from_assembly_plate
                 * pose_in_plate(l.centre_m, l.bottom_z_m + b.height_m / 2.0, l.yaw_rad)
         })
         .collect();
-    Ok(Layout {
+    Layout {
         base_from_assembly_plate,
         base_from_pick_plate,
         assembly_grid: assembly,
@@ -330,12 +325,13 @@ pub fn layout<R: Rng>(
         ],
         initial,
         pitch_m: p,
-    })
+    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::model::Catalog;
     use rand::SeedableRng;
     use rand_chacha::ChaCha8Rng;
 
@@ -351,14 +347,7 @@ mod tests {
     #[test]
     fn drawn_bricks_are_apart_flat_and_on_the_pick_plate() {
         let spec = reference();
-        let l = layout(
-            &spec,
-            Catalog::embedded(),
-            None,
-            [0, 0],
-            &mut ChaCha8Rng::seed_from_u64(3),
-        )
-        .unwrap();
+        let l = layout(&spec, None, [0, 0], &mut ChaCha8Rng::seed_from_u64(3));
         let p = spec.stud_pitch_m;
         let plate_from_base = l.base_from_pick_plate.inverse();
         for (i, a) in l.initial.iter().enumerate() {
@@ -399,12 +388,10 @@ mod tests {
         assert_eq!(loose[0].bottom_z_m, 0.0495);
         let l = layout(
             &spec,
-            Catalog::embedded(),
             Some(&loose),
             [0, 0],
             &mut ChaCha8Rng::seed_from_u64(0),
-        )
-        .unwrap();
+        );
         // The given pose, carried into base through the assembly plate.
         let want = l.base_from_assembly_plate
             * nalgebra::Point3::new(0.3776, -0.114, 0.0495 + spec.bricks[0].height_m / 2.0);

@@ -261,7 +261,8 @@ fn camera_info(t_ns: i64, cam: &CameraModel) -> CameraInfo {
     }
 }
 
-fn color_image(t_ns: i64, f: RgbdFrame) -> (Image, Image) {
+/// The colour and aligned-depth images of one rendered frame.
+fn rgbd_images(t_ns: i64, f: RgbdFrame) -> (Image, Image) {
     let depth: Vec<u8> = f.depth_mm.iter().flat_map(|d| d.to_le_bytes()).collect();
     (
         Image {
@@ -549,11 +550,12 @@ pub fn write_recording(
                 let Some(frame) = rendered.pop_front() else {
                     return Err(SynthError::Config(format!("frame {i} was not rendered")));
                 };
-                let (color, depth) = color_image(t_ns, frame);
+                let (color, depth) = rgbd_images(t_ns, frame);
+                let info = camera_info(t_ns, &cam);
                 rec.write(topics::COLOR, t_ns, &color)?;
-                rec.write(topics::COLOR_INFO, t_ns, &camera_info(t_ns, &cam))?;
+                rec.write(topics::COLOR_INFO, t_ns, &info)?;
                 rec.write(topics::DEPTH, t_ns, &depth)?;
-                rec.write(topics::DEPTH_INFO, t_ns, &camera_info(t_ns, &cam))?;
+                rec.write(topics::DEPTH_INFO, t_ns, &info)?;
                 rec.write(
                     topics::GT_BRICKS,
                     t_ns,
@@ -588,6 +590,6 @@ pub fn synthesize(
     path: &Path,
     progress: &dyn Progress,
 ) -> Result<RunSummary, SynthError> {
-    let sim = simulate(config, catalog)?;
+    let sim = simulate(config)?;
     write_recording(config, &sim, catalog, path, progress)
 }

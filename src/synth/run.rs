@@ -6,7 +6,7 @@ use nalgebra::Isometry3;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
-use crate::model::{Catalog, TargetSpec};
+use crate::model::TargetSpec;
 use crate::plan::{PlanConfig, PlanReport, plan};
 use crate::robot::RobotModel;
 
@@ -143,7 +143,7 @@ fn check_fault_steps(faults: &[Fault], steps: usize) -> Result<(), SynthError> {
 }
 
 /// Plans, lays out and executes one run.
-pub fn simulate(config: &RunConfig, catalog: &Catalog) -> Result<Simulation, SynthError> {
+pub fn simulate(config: &RunConfig) -> Result<Simulation, SynthError> {
     let report = plan(&config.spec, &config.plan);
     if !report.is_feasible() {
         return Err(SynthError::Infeasible {
@@ -153,13 +153,7 @@ pub fn simulate(config: &RunConfig, catalog: &Catalog) -> Result<Simulation, Syn
     }
     let mut rng = ChaCha8Rng::seed_from_u64(config.seed);
     let staging = staging_cells(&plan_units(&config.spec, &report), &config.spec);
-    let layout = layout(
-        &config.spec,
-        catalog,
-        config.initial.as_deref(),
-        staging,
-        &mut rng,
-    )?;
+    let layout = layout(&config.spec, config.initial.as_deref(), staging, &mut rng);
     let actions = actions_from_plan(&config.spec, &report, &layout);
     check_fault_steps(&config.faults, actions.len())?;
     let mut faults = config.faults.clone();

@@ -178,16 +178,22 @@ impl TypedMessage for Image {
     const TYPE_NAME: &'static str = "sensor_msgs/msg/Image";
 
     fn read(r: &mut Reader<'_, '_>) -> Result<Self, DecodeError> {
-        Ok(Self {
-            header: r.header()?,
-            height: r.u32("height")?,
-            width: r.u32("width")?,
-            encoding: r.string("encoding")?,
-            is_bigendian: r.u8("is_bigendian")? != 0,
-            step: r.u32("step")?,
-            data: r.bytes("data")?,
-        })
+        read_image_view(r).map(ImageView::into_image)
     }
+}
+
+/// The fields of `sensor_msgs/Image`, the pixels borrowed (one reader for [`Image`] and
+/// [`ImageView`]).
+fn read_image_view<'a>(r: &mut Reader<'_, 'a>) -> Result<ImageView<'a>, DecodeError> {
+    Ok(ImageView {
+        header: r.header()?,
+        height: r.u32("height")?,
+        width: r.u32("width")?,
+        encoding: r.string("encoding")?,
+        is_bigendian: r.u8("is_bigendian")? != 0,
+        step: r.u32("step")?,
+        data: r.bytes_ref("data")?,
+    })
 }
 
 impl Image {
@@ -225,26 +231,21 @@ impl<'a> ImageView<'a> {
     /// Decodes one `sensor_msgs/Image` (checked exactly as [`Image::decode`]), borrowing the
     /// pixel bytes from `bytes`.
     pub fn decode(bytes: &'a [u8], format: WireFormat) -> Result<Self, DecodeError> {
-        decode_with(bytes, format, Image::TYPE_NAME, |r| {
-            Ok(ImageView {
-                header: r.header()?,
-                height: r.u32("height")?,
-                width: r.u32("width")?,
-                encoding: r.string("encoding")?,
-                is_bigendian: r.u8("is_bigendian")? != 0,
-                step: r.u32("step")?,
-                data: r.bytes_ref("data")?,
-            })
-        })
+        decode_with(bytes, format, Image::TYPE_NAME, read_image_view)
     }
 
     /// An owned [`Image`] (copies the pixels).
     pub fn to_image(&self) -> Image {
+        self.clone().into_image()
+    }
+
+    /// An owned [`Image`], keeping the header and encoding (copies only the pixels).
+    pub fn into_image(self) -> Image {
         Image {
-            header: self.header.clone(),
+            header: self.header,
             height: self.height,
             width: self.width,
-            encoding: self.encoding.clone(),
+            encoding: self.encoding,
             is_bigendian: self.is_bigendian,
             step: self.step,
             data: self.data.to_vec(),
