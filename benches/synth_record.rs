@@ -17,6 +17,8 @@ use std::time::Duration;
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use duplo_batch::ingest::decode::typed::{Header, Image, JointState};
+use duplo_batch::robot::GripperModel;
+use duplo_batch::robot::ur5::UR5_JOINT_NAMES;
 use duplo_batch::synth::record::{CdrEncode, PipelinedRecorder, Recorder, RecorderOptions};
 
 const W: usize = 640;
@@ -134,17 +136,11 @@ fn joints(t: i64, k: usize) -> JointState {
             frame_id: String::new(),
             seq: None,
         },
-        name: [
-            "shoulder_pan_joint",
-            "shoulder_lift_joint",
-            "elbow_joint",
-            "wrist_1_joint",
-            "wrist_2_joint",
-            "wrist_3_joint",
-            "finger_joint",
-        ]
-        .map(String::from)
-        .to_vec(),
+        name: UR5_JOINT_NAMES
+            .iter()
+            .chain(GripperModel::Robotiq2F85.joint_names())
+            .map(|j| (*j).to_owned())
+            .collect(),
         position: (0..7).map(|j| (s + f64::from(j)).sin()).collect(),
         velocity: (0..7).map(|j| (s + f64::from(j)).cos()).collect(),
         effort: Vec::new(),

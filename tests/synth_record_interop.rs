@@ -23,6 +23,8 @@ use duplo_batch::ingest::decode::{
     BrickState, BrickStateArray, ExecutionEvent, FaultLabel, Pose, TypedMessage, WireFormat,
 };
 use duplo_batch::ingest::{self, OpenOptions, ReadFilter};
+use duplo_batch::robot::GripperModel;
+use duplo_batch::robot::ur5::UR5_JOINT_NAMES;
 use duplo_batch::synth::record::{
     LIBRARY, PipelinedRecorder, RecordError, RecordSummary, Recorder, RecorderOptions,
 };
@@ -33,15 +35,6 @@ const T0: i64 = 1_765_000_000_000_000_000;
 const W: u32 = 32;
 const H: u32 = 24;
 const CAMERA_FRAME: &str = "camera_color_optical_frame";
-const UR5_JOINTS: [&str; 7] = [
-    "shoulder_pan_joint",
-    "shoulder_lift_joint",
-    "elbow_joint",
-    "wrist_1_joint",
-    "wrist_2_joint",
-    "wrist_3_joint",
-    "finger_joint",
-];
 const TARGET_YAML: &[u8] = b"blocks:\n  - {name: b1, type: brick_2x4, color: red, pos: [0.0, 0.0, 0.0], rotation: [0, 0, 0]}\n";
 
 /// One recorded message of any type the synth writes (a test table: size does not matter).
@@ -133,7 +126,11 @@ fn joints(t: i64, k: u32) -> JointState {
     let s = f64::from(k) * 0.01;
     JointState {
         header: header(t, ""),
-        name: UR5_JOINTS.iter().map(|j| (*j).to_owned()).collect(),
+        name: UR5_JOINT_NAMES
+            .iter()
+            .chain(GripperModel::Robotiq2F85.joint_names())
+            .map(|j| (*j).to_owned())
+            .collect(),
         position: (0..7).map(|j| (s + f64::from(j)).sin() * 0.5).collect(),
         velocity: (0..7).map(|j| (s + f64::from(j)).cos() * 0.1).collect(),
         effort: Vec::new(),
