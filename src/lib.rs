@@ -18,6 +18,8 @@
 //! println!("{}", report.to_text());
 //! ```
 
+pub mod cli;
+pub mod error;
 pub mod ingest;
 pub mod model;
 pub mod output;

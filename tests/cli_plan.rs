@@ -179,8 +179,11 @@ fn bad_input_is_one_line_naming_brick_and_field_exit_2() {
         assert!(err.contains(want), "{name}: {err:?} lacks {want:?}");
     }
     let out = run(&["plan", "no/such/spec.yaml"]);
-    assert_eq!(out.status.code(), Some(1));
-    assert!(stderr(&out).starts_with("error: no/such/spec.yaml: cannot read"));
+    assert_eq!(out.status.code(), Some(2));
+    assert_eq!(
+        stderr(&out),
+        "error: no/such/spec.yaml: cannot read: No such file or directory (os error 2)\n"
+    );
 }
 
 #[test]

@@ -564,7 +564,7 @@ fn reference_7_is_feasible_with_one_two_brick_unit() {
     }
     // The public spec-level entry point agrees.
     let report = plan::plan(&spec, &PlanConfig::default());
-    assert_eq!(report.status, "feasible");
+    assert_eq!(report.status, Status::Feasible);
     assert_eq!(report.units, 1);
 }
 

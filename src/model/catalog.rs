@@ -70,6 +70,7 @@ pub enum CatalogError {
 }
 
 #[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
 struct CatalogFile {
     stud_pitch_m: f64,
     layer_height_m: f64,
@@ -78,6 +79,7 @@ struct CatalogFile {
 }
 
 #[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
 struct TypeEntry {
     studs: [u32; 2],
     height_m: f64,
@@ -115,6 +117,32 @@ impl Catalog {
             palette: file.colors,
             types,
         })
+    }
+
+    /// The table `duplo-batch catalog` prints: a type a line with its studs, height, mass,
+    /// mesh (the LDraw part, with its quarter turn where it has one) and colours.
+    pub fn to_text(&self) -> String {
+        let mut out = format!(
+            "{:<12} {:>7} {:>9} {:>8}  {:<18} colours\n",
+            "type", "studs", "height_m", "mass_kg", "mesh"
+        );
+        for t in self.types() {
+            let mesh = match (&t.mesh, t.mesh_yaw_deg) {
+                (None, _) => "-".to_string(),
+                (Some(m), 0.0) => m.clone(),
+                (Some(m), yaw) => format!("{m} (yaw {yaw})"),
+            };
+            out.push_str(&format!(
+                "{:<12} {:>7} {:>9} {:>8}  {:<18} {}\n",
+                t.name,
+                format!("{}x{}", t.studs[0], t.studs[1]),
+                t.height_m,
+                t.mass_kg,
+                mesh,
+                t.colors.join(", ")
+            ));
+        }
+        out
     }
 
     /// The type called `name`.

@@ -9,3 +9,28 @@ pub mod yaml;
 pub use catalog::{BrickType, Catalog, CatalogError};
 pub use spec::{LatticeBrick, SpecBrick, SpecError, TargetSpec};
 pub use structure::{Footprint, Placement, Structure};
+
+/// Read and validate the target spec at `path` (a missing file and a bad spec are both the
+/// user's input, named by path).
+pub fn read_spec(
+    path: &std::path::Path,
+    catalog: &Catalog,
+) -> Result<TargetSpec, crate::error::InputError> {
+    let text = crate::error::read_text(path)?;
+    TargetSpec::from_yaml(&text, catalog).map_err(|error| crate::error::InputError::Spec {
+        path: path.to_path_buf(),
+        error,
+    })
+}
+
+/// Read the brick catalog at `path`, or the embedded one.
+pub fn read_catalog(path: Option<&std::path::Path>) -> Result<Catalog, crate::error::InputError> {
+    let Some(path) = path else {
+        return Ok(Catalog::embedded().clone());
+    };
+    let text = crate::error::read_text(path)?;
+    Catalog::from_yaml(&text).map_err(|error| crate::error::InputError::Catalog {
+        path: path.to_path_buf(),
+        error,
+    })
+}

@@ -51,7 +51,10 @@ pub struct TargetSpec {
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum SpecError {
     #[error("malformed YAML: {0}")]
-    Yaml(#[from] YamlError),
+    Yaml(YamlError),
+    /// A key the spec format does not have (named with the closest known key).
+    #[error("{0}")]
+    UnknownField(YamlError),
     #[error("field schema_version: version {0} is not supported (this reader knows 1)")]
     UnsupportedVersion(u32),
     #[error("field blocks: the spec lists no bricks")]
@@ -77,11 +80,17 @@ pub enum SpecError {
 }
 
 #[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
 struct RawDoc {
     #[serde(default)]
     schema_version: Option<u32>,
     #[serde(default)]
     blocks: Option<Vec<RawBlock>>,
+    /// A WorkBenchMark ground-truth file's loose bricks (read by synth's `--initial`): a ground
+    /// truth file is also a valid spec of its target.
+    #[serde(default)]
+    #[allow(dead_code)]
+    initial_blocks: Option<serde::de::IgnoredAny>,
 }
 
 #[derive(Deserialize)]
@@ -92,6 +101,7 @@ enum RawId {
 }
 
 #[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
 struct RawBlock {
     #[serde(default)]
     name: Option<String>,
@@ -110,6 +120,7 @@ struct RawBlock {
 }
 
 #[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
 struct RawTarget {
     #[serde(default)]
     position: Option<Vec<f64>>,
@@ -119,6 +130,16 @@ struct RawTarget {
     roll_deg: Option<f64>,
     #[serde(default)]
     pitch_deg: Option<f64>,
+}
+
+impl From<YamlError> for SpecError {
+    fn from(e: YamlError) -> Self {
+        if e.message.starts_with("unknown field") {
+            SpecError::UnknownField(e)
+        } else {
+            SpecError::Yaml(e)
+        }
+    }
 }
 
 /// A block as written, before snapping: one shape for both formats.
@@ -191,7 +212,7 @@ impl TargetSpec {
 
     /// Read a spec in either format and validate it against `catalog`.
     pub fn from_yaml(text: &str, catalog: &Catalog) -> Result<TargetSpec, SpecError> {
-        let doc: RawDoc = parse_yaml(text)?;
+        let doc: RawDoc = parse_yaml(text).map_err(SpecError::from)?;
         let version = doc.schema_version;
         if let Some(v) = version.filter(|&v| v != 1) {
             return Err(SpecError::UnsupportedVersion(v));

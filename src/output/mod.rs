@@ -10,6 +10,7 @@
 //! | [`schema`] | ROS message layout → Arrow schema, the leading columns, the key-value metadata |
 //! | [`builder`] | [`MessageColumns`]: one decoded [`Value`](crate::ingest::decode::Value) per row |
 //! | [`writer`] | [`TopicWriter`]: batches → `NAME.parquet.tmp` → `NAME.parquet` |
+//! | [`atomic`] | [`atomic::Pending`]: the one write-then-rename every written file goes through |
 //! | [`run_id`] | the run id: hex BLAKE3 of the log's bytes |
 //! | [`export`] | [`export()`](export::export): every selected topic to its table |
 //! | [`error`] | [`OutputError`] |
@@ -34,6 +35,7 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
+pub mod atomic;
 pub mod builder;
 pub mod error;
 pub mod export;

@@ -9,7 +9,7 @@
 //! before that (an error, a skipped topic) removes its temporary file.
 
 use std::fs::File;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::sync::Arc;
 
 use arrow::array::{ArrayRef, StringArray, TimestampNanosecondArray};
@@ -85,8 +85,7 @@ pub struct WriterStats {
 
 /// Writes one topic table.
 pub struct TopicWriter {
-    path: PathBuf,
-    tmp: PathBuf,
+    pending: super::atomic::Pending,
     topic: String,
     schema: SchemaRef,
     writer: Option<ArrowWriter<File>>,
@@ -97,15 +96,9 @@ pub struct TopicWriter {
     run_id: Arc<str>,
     limits: BatchLimits,
     stats: WriterStats,
-    done: bool,
 }
 
-/// `NAME.parquet` → `NAME.parquet.tmp`.
-pub fn tmp_path(path: &Path) -> PathBuf {
-    let mut name = path.as_os_str().to_owned();
-    name.push(".tmp");
-    PathBuf::from(name)
-}
+pub use super::atomic::tmp_path;
 
 fn properties(meta: &TableMeta, limits: &BatchLimits) -> WriterProperties {
     let kv = meta
@@ -132,22 +125,14 @@ impl TopicWriter {
         limits: BatchLimits,
     ) -> Result<Self, OutputError> {
         let limits = limits.sane();
-        let tmp = tmp_path(path);
-        let file = File::create(&tmp).map_err(|e| OutputError::io(&tmp, "cannot create", e))?;
+        let (pending, file) = super::atomic::Pending::create(path)
+            .map_err(|e| OutputError::io(tmp_path(path), "cannot create", e))?;
         let schema = Arc::new(schema);
         let writer =
             ArrowWriter::try_new(file, Arc::clone(&schema), Some(properties(meta, &limits)))
-                .map_err(|e| OutputError::parquet(&tmp, e));
-        let writer = match writer {
-            Ok(w) => w,
-            Err(e) => {
-                let _ = std::fs::remove_file(&tmp);
-                return Err(e);
-            }
-        };
+                .map_err(|e| OutputError::parquet(pending.tmp(), e))?;
         Ok(TopicWriter {
-            path: path.to_path_buf(),
-            tmp,
+            pending,
             topic: meta.topic.clone(),
             schema,
             writer: Some(writer),
@@ -158,13 +143,12 @@ impl TopicWriter {
             run_id: meta.run_id.as_str().into(),
             limits,
             stats: WriterStats::default(),
-            done: false,
         })
     }
 
     /// The file it writes (once finished).
     pub fn path(&self) -> &Path {
-        &self.path
+        self.pending.path()
     }
 
     /// Appends one decoded message; `size` is its serialized length (which bounds the bytes
@@ -194,7 +178,7 @@ impl TopicWriter {
 
     fn arrow_error(&self, reason: String) -> OutputError {
         OutputError::Arrow {
-            path: self.path.clone(),
+            path: self.pending.path().to_path_buf(),
             topic: self.topic.clone(),
             reason,
         }
@@ -225,13 +209,13 @@ impl TopicWriter {
         let batch = RecordBatch::try_new(Arc::clone(&self.schema), arrays)
             .map_err(|e| self.arrow_error(e.to_string()))?;
         let writer = self.writer.as_mut().ok_or_else(|| OutputError::Arrow {
-            path: self.path.clone(),
+            path: self.pending.path().to_path_buf(),
             topic: self.topic.clone(),
             reason: "writer already closed".into(),
         })?;
         writer
             .write(&batch)
-            .map_err(|e| OutputError::parquet(&self.tmp, e))?;
+            .map_err(|e| OutputError::parquet(self.pending.tmp(), e))?;
         let stats = &mut self.stats;
         stats.rows += rows as u64;
         stats.batches += 1;
@@ -250,25 +234,17 @@ impl TopicWriter {
         };
         let metadata = writer
             .finish()
-            .map_err(|e| OutputError::parquet(&self.tmp, e))?;
+            .map_err(|e| OutputError::parquet(self.pending.tmp(), e))?;
         writer
             .inner()
             .sync_all()
-            .map_err(|e| OutputError::io(&self.tmp, "cannot sync", e))?;
+            .map_err(|e| OutputError::io(self.pending.tmp(), "cannot sync", e))?;
         drop(writer);
-        std::fs::rename(&self.tmp, &self.path)
-            .map_err(|e| OutputError::io(&self.path, "cannot rename the finished file to", e))?;
-        self.done = true;
+        let path = self.pending.path().to_path_buf();
+        self.pending
+            .commit()
+            .map_err(|e| OutputError::io(&path, "cannot rename the finished file to", e))?;
         self.stats.row_groups = metadata.num_row_groups();
         Ok(self.stats)
-    }
-}
-
-impl Drop for TopicWriter {
-    fn drop(&mut self) {
-        if !self.done {
-            self.writer = None;
-            let _ = std::fs::remove_file(&self.tmp);
-        }
     }
 }

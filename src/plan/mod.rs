@@ -18,6 +18,7 @@
 //! 6. Backtracking; with nothing left to try, the structure is infeasible.
 
 mod bitset;
+pub mod folder;
 pub mod generate;
 pub mod geometry;
 mod problem;
@@ -119,13 +120,32 @@ impl Rule {
     }
 }
 
-/// The planner's verdict.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+/// The planner's verdict: the stage contract that synth and the CLI read (never the report's
+/// serialised text).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
 pub enum Status {
     Feasible,
     Infeasible,
     /// The search met `max_states` first: no verdict.
     LimitReached,
+}
+
+impl Status {
+    /// The name the JSON contract and the text form use.
+    pub fn name(self) -> &'static str {
+        match self {
+            Status::Feasible => "feasible",
+            Status::Infeasible => "infeasible",
+            Status::LimitReached => "limit_reached",
+        }
+    }
+}
+
+impl std::fmt::Display for Status {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
 }
 
 /// One assembly step, by brick index.

@@ -27,6 +27,24 @@ pub enum Side {
     Short,
 }
 
+impl std::fmt::Display for Axis {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Axis::X => "x",
+            Axis::Y => "y",
+        })
+    }
+}
+
+impl std::fmt::Display for Side {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Side::Long => "long",
+            Side::Short => "short",
+        })
+    }
+}
+
 /// A pair of opposing fingers on two sides of a brick.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub struct Grasp {

@@ -6,13 +6,13 @@ use serde::Serialize;
 
 use crate::model::TargetSpec;
 
-use super::{Grasp, Outcome, Rejection, Rule, Status};
+use super::{Axis, Grasp, Outcome, Rejection, Rule, Side, Status};
 
 /// A plan with names and metres.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct PlanReport {
-    /// `feasible`, `infeasible` or `limit_reached`.
-    pub status: &'static str,
+    /// The planner's verdict (serialised `feasible`, `infeasible` or `limit_reached`).
+    pub status: Status,
     pub bricks: usize,
     /// Steps that place a subassembly.
     pub units: usize,
@@ -45,10 +45,10 @@ pub struct StepReport {
 
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct GraspReport {
-    /// `long` or `short`.
-    pub side: &'static str,
-    /// The axis the fingers close along, in the plate frame.
-    pub closing_axis: &'static str,
+    /// Which pair of sides the fingers close on (`long` or `short`).
+    pub side: Side,
+    /// The axis the fingers close along, in the plate frame (`x` or `y`).
+    pub closing_axis: Axis,
     /// Finger offset along the side from the footprint's corner, in studs.
     pub offset_studs: i32,
     /// Between the fingers, at the brick's body centre (metres).
@@ -109,11 +109,7 @@ impl PlanReport {
             .collect();
         let rejection = |r: &Rejection| rejection_report(spec, r);
         PlanReport {
-            status: match outcome.status {
-                Status::Feasible => "feasible",
-                Status::Infeasible => "infeasible",
-                Status::LimitReached => "limit_reached",
-            },
+            status: outcome.status,
             bricks: spec.bricks.len(),
             units: outcome.units(),
             steps,
@@ -128,7 +124,7 @@ impl PlanReport {
     }
 
     pub fn is_feasible(&self) -> bool {
-        self.status == "feasible"
+        self.status == Status::Feasible
     }
 
     pub fn to_json(&self) -> String {
@@ -214,14 +210,8 @@ fn rejection_line(r: &RejectionReport) -> String {
 
 fn grasp_report(spec: &TargetSpec, g: &Grasp, z: f64) -> GraspReport {
     GraspReport {
-        side: match g.side {
-            super::Side::Long => "long",
-            super::Side::Short => "short",
-        },
-        closing_axis: match g.closing_axis {
-            super::Axis::X => "x",
-            super::Axis::Y => "y",
-        },
+        side: g.side,
+        closing_axis: g.closing_axis,
         offset_studs: g.offset,
         point: point3(spec, g.point_doubled, z),
         opening_m: round(g.opening_cells as f64 * spec.stud_pitch_m),

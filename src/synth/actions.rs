@@ -72,7 +72,7 @@ fn planned_grasp(
     let [x, y, z] = step.grasp.point;
     let point = layout.base_from_assembly_plate * Point3::new(x, y, z);
     let in_body = target.inverse() * point;
-    let axis_plate = if step.grasp.closing_axis == "x" {
+    let axis_plate = if step.grasp.closing_axis == crate::plan::Axis::X {
         Vector3::x()
     } else {
         Vector3::y()

@@ -166,3 +166,33 @@ pub fn python(modules: &str) -> PathBuf {
     );
     py
 }
+
+/// A file of `../shared/external/` (public data beside the repository, as CI lays it out).
+pub fn external(rel: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../shared/external")
+        .join(rel)
+}
+
+/// Lower-case hex of bytes.
+pub fn hex(bytes: &[u8]) -> String {
+    bytes.iter().map(|b| format!("{b:02x}")).collect()
+}
+
+/// The real `duplo-batch` binary of this build.
+pub fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_duplo-batch"))
+}
+
+/// Runs the binary with `args` and waits for it.
+pub fn run(args: &[&str]) -> std::process::Output {
+    bin().args(args).output().expect("the binary runs")
+}
+
+pub fn stdout(o: &std::process::Output) -> String {
+    String::from_utf8(o.stdout.clone()).expect("utf-8 stdout")
+}
+
+pub fn stderr(o: &std::process::Output) -> String {
+    String::from_utf8(o.stderr.clone()).expect("utf-8 stderr")
+}

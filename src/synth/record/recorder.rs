@@ -20,6 +20,7 @@ use mcap::{Attachment, Compression, WriteOptions, Writer};
 
 use super::cdr::{CdrEncode, CdrError};
 use super::schema::ros2msg_schema;
+use crate::output::atomic::Pending;
 
 /// The MCAP header's `library`: fixed, so recordings do not depend on who wrote them when.
 pub const LIBRARY: &str = concat!("duplo-batch synth ", env!("CARGO_PKG_VERSION"));
@@ -130,19 +131,14 @@ struct TopicState {
 /// Writes one MCAP recording. See the module documentation.
 pub struct Recorder {
     path: PathBuf,
-    tmp_path: PathBuf,
     /// `None` once finished (or after `finish` failed).
     writer: Option<McapWriter>,
+    /// `<path>.tmp`, removed if the recorder is dropped unfinished. Declared after `writer`,
+    /// so the writer is closed first.
+    pending: Option<Pending>,
     schemas: BTreeMap<String, u16>,
     topics: BTreeMap<String, TopicState>,
     channel_metadata: BTreeMap<String, BTreeMap<String, String>>,
-}
-
-/// `<path>.tmp`, beside the final file so the rename stays on one file system.
-fn tmp_path_of(path: &Path) -> PathBuf {
-    let mut name = path.as_os_str().to_owned();
-    name.push(".tmp");
-    PathBuf::from(name)
 }
 
 fn write_options(opts: &RecorderOptions, path: &Path) -> Result<WriteOptions, RecordError> {
@@ -201,8 +197,7 @@ impl Recorder {
     /// Starts `<path>.tmp` (replacing any leftover one); `path` itself appears at `finish`.
     pub fn create(path: &Path, opts: &RecorderOptions) -> Result<Recorder, RecordError> {
         let options = write_options(opts, path)?;
-        let tmp_path = tmp_path_of(path);
-        let file = File::create(&tmp_path).map_err(|source| RecordError::Io {
+        let (pending, file) = Pending::create(path).map_err(|source| RecordError::Io {
             path: path.to_path_buf(),
             source,
         })?;
@@ -214,8 +209,8 @@ impl Recorder {
             })?;
         Ok(Recorder {
             path: path.to_path_buf(),
-            tmp_path,
             writer: Some(writer),
+            pending: Some(pending),
             schemas: BTreeMap::new(),
             topics: BTreeMap::new(),
             channel_metadata: opts.channel_metadata.clone(),
@@ -325,7 +320,9 @@ impl Recorder {
         let file = buffered.into_inner().map_err(|e| io_err(e.into_error()))?;
         file.sync_all().map_err(io_err)?;
         drop(file);
-        std::fs::rename(&self.tmp_path, &self.path).map_err(io_err)?;
+        if let Some(pending) = self.pending.take() {
+            pending.commit().map_err(io_err)?;
+        }
         let bytes = std::fs::metadata(&self.path).map_err(io_err)?.len();
         let messages = std::mem::take(&mut self.topics)
             .into_iter()
@@ -393,23 +390,13 @@ impl Recorder {
     }
 }
 
-impl Drop for Recorder {
-    /// An unfinished recording leaves no file behind: the writer is dropped and `<path>.tmp`
-    /// removed (best effort; an error here has nobody to go to).
-    fn drop(&mut self) {
-        if let Some(writer) = self.writer.take() {
-            drop(writer);
-            let _ = std::fs::remove_file(&self.tmp_path);
-        }
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::ingest::decode::typed::{Header, JointState};
     use crate::ingest::decode::{ExecutionEvent, TypedMessage, WireFormat};
     use crate::ingest::{self, OpenOptions, ReadFilter};
+    use crate::output::atomic::tmp_path;
     use crate::synth::record::PipelinedRecorder;
 
     fn joint_state(t: i64) -> JointState {
@@ -478,7 +465,7 @@ mod tests {
         let summary = record_plain(&a);
         record_plain(&b);
         record_pipelined(&c);
-        assert!(!tmp_path_of(&a).exists());
+        assert!(!tmp_path(&a).exists());
         assert_eq!(summary.messages["/joint_states"], 50);
         assert_eq!(summary.messages["/assembly/event"], 1);
         let bytes = std::fs::read(&a).expect("read");
@@ -519,15 +506,15 @@ mod tests {
         let mut rec = Recorder::create(&path, &RecorderOptions::default()).expect("create");
         rec.write("/joint_states", 1, &joint_state(1))
             .expect("write");
-        assert!(tmp_path_of(&path).exists());
+        assert!(tmp_path(&path).exists());
         drop(rec);
-        assert!(!tmp_path_of(&path).exists() && !path.exists());
+        assert!(!tmp_path(&path).exists() && !path.exists());
         let rec = Recorder::create(&path, &RecorderOptions::default()).expect("create");
         let mut rec = PipelinedRecorder::spawn(rec, 2).expect("spawn");
         rec.write("/joint_states", 1, &joint_state(1))
             .expect("write");
         drop(rec);
-        assert!(!tmp_path_of(&path).exists() && !path.exists());
+        assert!(!tmp_path(&path).exists() && !path.exists());
     }
 
     #[test]

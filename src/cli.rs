@@ -1,0 +1,402 @@
+//! The command line's grammar (clap derive): every subcommand with its options, each option
+//! described with its unit and valid range, and only the options the subcommand uses. The
+//! conversions from arguments into the library's settings live here too; `main.rs` parses and
+//! dispatches. Kept in the library so tests can walk the whole command tree.
+
+use std::path::PathBuf;
+
+use clap::{Parser, Subcommand, ValueEnum};
+
+use crate::plan::{GraspMode, PlanConfig, Stability};
+use crate::robot::RobotModel;
+use crate::synth::profile::{CampaignProfile, MotionProfile};
+use crate::synth::run::CameraSettings;
+
+#[derive(Parser)]
+#[command(
+    name = "duplo-batch",
+    version,
+    about = "Batch processing of recorded LEGO Duplo assembly runs"
+)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+#[derive(Subcommand)]
+pub enum Command {
+    /// List the brick types of the catalog (studs, height, mass, colours, mesh).
+    Catalog(CatalogArgs),
+    /// Show what a recording holds (MCAP, ROS 2 bag, ROS 1 bag): format, size, duration,
+    /// compression, topics with type, count and frequency, attachments, metadata.
+    Inspect(InspectArgs),
+    /// Write every topic of a recording (or the chosen ones) to its own Parquet file: log and
+    /// publish time, run id, then the message's fields (the contract in README.md, `export`).
+    Export(ExportArgs),
+    /// Plan an assembly order for a target spec (or every spec in a folder).
+    Plan(PlanArgs),
+    /// Write target specs: random ones in the character of a benchmark tier, or one large
+    /// structure of a family.
+    Structures(StructuresArgs),
+    /// Simulate an assembly run (plan, motion, faults, RGB-D rendering) and record it as MCAP
+    /// with the ground truth on /gt/*; prints a summary read back through our reader.
+    Synth(SynthArgs),
+    /// A whole campaign of simulated runs over the tier structures, with the profile's robot
+    /// and fault rates, and a campaign.csv manifest.
+    SynthCampaign(CampaignArgs),
+}
+
+/// The brick catalog option, on the subcommands that use a catalog.
+#[derive(clap::Args)]
+pub struct CatalogOpt {
+    /// Brick catalog (YAML) to use instead of the embedded `datasets/catalog.yaml`.
+    #[arg(long, value_name = "FILE")]
+    pub catalog: Option<PathBuf>,
+}
+
+/// The quiet option, on the subcommands that show progress.
+#[derive(clap::Args)]
+pub struct QuietOpt {
+    /// No progress bars (they are also hidden when stderr is not a terminal).
+    #[arg(long, short)]
+    pub quiet: bool,
+}
+
+#[derive(clap::Args)]
+pub struct CatalogArgs {
+    #[command(flatten)]
+    pub catalog: CatalogOpt,
+}
+
+#[derive(clap::Args)]
+pub struct InspectArgs {
+    /// The recording: an .mcap file, a ROS 2 bag directory or .db3 file, a ROS 1 .bag.
+    pub log: PathBuf,
+    /// Print the report as JSON (the contract in README.md, `inspect`).
+    #[arg(long)]
+    pub json: bool,
+    /// Verify every chunk (CRC and decompression) and the index counts; any damage is an
+    /// error (exit 2) instead of a warning.
+    #[arg(long)]
+    pub strict: bool,
+}
+
+#[derive(clap::Args)]
+pub struct CameraArgs {
+    /// Image width in pixels (16 to 4096).
+    #[arg(long, default_value_t = 640, value_parser = clap::value_parser!(u32).range(16..=4096))]
+    pub width: u32,
+    /// Image height in pixels (16 to 4096).
+    #[arg(long, default_value_t = 480, value_parser = clap::value_parser!(u32).range(16..=4096))]
+    pub height: u32,
+    /// Camera rate in Hz (0.1 to 120).
+    #[arg(long, default_value_t = 15.0, value_parser = rate_hz)]
+    pub rate: f64,
+    /// No specular highlights on the bricks.
+    #[arg(long)]
+    pub no_specular: bool,
+    /// Noise-free depth.
+    #[arg(long)]
+    pub no_depth_noise: bool,
+}
+
+/// A camera rate in Hz, 0.1 to 120.
+fn rate_hz(text: &str) -> Result<f64, String> {
+    let v: f64 = text
+        .parse()
+        .map_err(|_| format!("{text:?} is not a number"))?;
+    if (0.1..=120.0).contains(&v) {
+        Ok(v)
+    } else {
+        Err(format!("{v} Hz is outside 0.1 to 120"))
+    }
+}
+
+/// A time limit in seconds, above 0 and at most a day.
+fn seconds(text: &str) -> Result<f64, String> {
+    let v: f64 = text
+        .parse()
+        .map_err(|_| format!("{text:?} is not a number"))?;
+    if v > 0.0 && v <= 86_400.0 {
+        Ok(v)
+    } else {
+        Err(format!("{v} s is outside (0, 86400]"))
+    }
+}
+
+/// A gripper opening in millimetres, above 0 and at most 1000.
+fn millimetres(text: &str) -> Result<f64, String> {
+    let v: f64 = text
+        .parse()
+        .map_err(|_| format!("{text:?} is not a number"))?;
+    if v > 0.0 && v <= 1000.0 {
+        Ok(v)
+    } else {
+        Err(format!("{v} mm is outside (0, 1000]"))
+    }
+}
+
+impl CameraArgs {
+    pub fn settings(&self) -> CameraSettings {
+        CameraSettings {
+            width: self.width,
+            height: self.height,
+            rate_hz: self.rate,
+            specular: !self.no_specular,
+            depth_noise: !self.no_depth_noise,
+        }
+    }
+}
+
+#[derive(clap::Args)]
+pub struct SynthArgs {
+    /// Target spec (YAML). Default: the embedded reference 7-brick structure.
+    #[arg(long, value_name = "FILE")]
+    pub spec: Option<PathBuf>,
+    /// Loose bricks' initial layout: a WorkBenchMark ground-truth file's `initial_blocks`.
+    /// Default: drawn (flat, at least 3 cm apart, random yaw, on the pick plate).
+    #[arg(long, value_name = "FILE")]
+    pub initial: Option<PathBuf>,
+    /// The arm and its gripper: UR5 + Robotiq 2F-85, or Franka Panda + Franka Hand.
+    #[arg(long, value_enum, default_value_t = RobotArg::Ur5)]
+    pub robot: RobotArg,
+    /// Execution speeds: `sim`, or the slower, safety-limited `real`.
+    #[arg(long, value_enum, default_value_t = ProfileArg::Sim)]
+    pub profile: ProfileArg,
+    #[command(flatten)]
+    pub camera: CameraArgs,
+    /// Random seed of the layout, noise and drawn faults (any 64-bit unsigned integer).
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Inject a fault: MODE@STEP[:MAG], STEP the 0-based index in the executed plan
+    /// (repeatable). Modes: off_center_closure, high_grasp_point, small_part_tilt,
+    /// accumulated_offset, grasp_slip, missed_grasp, incomplete_insertion, press_topple,
+    /// phantom_detection, timeout.
+    #[arg(long = "fault", value_name = "MODE@STEP[:MAG]")]
+    pub faults: Vec<String>,
+    /// Also draw faults at random with the rates of a campaign profile.
+    #[arg(long, value_enum)]
+    pub fault_rates: Option<CampaignProfileArg>,
+    /// The run stops (FAILED, timeout) at this time, in seconds of run time (above 0, at most
+    /// 86400).
+    #[arg(long, default_value_t = 200.0, value_parser = seconds)]
+    pub time_limit: f64,
+    /// Benchmark tier recorded in the metadata (1 to 4).
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=4))]
+    pub tier: Option<u32>,
+    /// Largest subassembly the planner may use, in bricks (1: none; at most 8).
+    #[arg(long, default_value_t = 3, value_parser = clap::value_parser!(u32).range(1..=8))]
+    pub max_unit: u32,
+    /// zstd level of the chunks (1 to 22; 1 is fastest, higher levels make smaller files).
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(i32).range(1..=22))]
+    pub zstd_level: i32,
+    /// Output MCAP file. Default: out/<spec name>.mcap.
+    #[arg(short, long, value_name = "FILE")]
+    pub output: Option<PathBuf>,
+    #[command(flatten)]
+    pub catalog: CatalogOpt,
+    #[command(flatten)]
+    pub quiet: QuietOpt,
+}
+
+#[derive(clap::Args)]
+pub struct CampaignArgs {
+    /// Robot, speeds and fault rates of the campaign.
+    #[arg(long, value_enum)]
+    pub profile: CampaignProfileArg,
+    /// Runs per tier: the first N structures of each tier folder (1 to 10000).
+    #[arg(long, default_value_t = 5, value_parser = clap::value_parser!(u64).range(1..=10_000))]
+    pub per_tier: u64,
+    /// Folder with tier1..tier4 of target specs. Default: the tier structures embedded in the
+    /// binary (`datasets/structures`).
+    #[arg(long, value_name = "DIR")]
+    pub structures: Option<PathBuf>,
+    #[command(flatten)]
+    pub camera: CameraArgs,
+    /// Seed of the first run; run k gets seed + k (any 64-bit unsigned integer).
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Output folder (created if missing): tierK/<spec>.mcap and campaign.csv.
+    #[arg(short, long, value_name = "DIR")]
+    pub output: PathBuf,
+    #[command(flatten)]
+    pub catalog: CatalogOpt,
+    #[command(flatten)]
+    pub quiet: QuietOpt,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+pub enum RobotArg {
+    Ur5,
+    Panda,
+}
+
+impl RobotArg {
+    pub fn model(self) -> RobotModel {
+        match self {
+            RobotArg::Ur5 => RobotModel::Ur5,
+            RobotArg::Panda => RobotModel::Panda,
+        }
+    }
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+pub enum ProfileArg {
+    Sim,
+    Real,
+}
+
+impl ProfileArg {
+    pub fn motion(self) -> MotionProfile {
+        match self {
+            ProfileArg::Sim => MotionProfile::sim(),
+            ProfileArg::Real => MotionProfile::real(),
+        }
+    }
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+pub enum CampaignProfileArg {
+    RealUr5,
+    SimPanda,
+}
+
+impl CampaignProfileArg {
+    pub fn profile(self) -> CampaignProfile {
+        match self {
+            CampaignProfileArg::RealUr5 => CampaignProfile::real_ur5(),
+            CampaignProfileArg::SimPanda => CampaignProfile::sim_panda(),
+        }
+    }
+}
+
+#[derive(clap::Args)]
+pub struct ExportArgs {
+    /// The recording: an .mcap file, a ROS 2 bag directory or .db3 file, a ROS 1 .bag.
+    pub log: PathBuf,
+    /// Output folder (created if missing); one TOPIC.parquet per topic.
+    #[arg(short, long, value_name = "DIR")]
+    pub output: PathBuf,
+    /// Only this topic (repeatable); default: every topic.
+    #[arg(long = "topic", value_name = "TOPIC")]
+    pub topics: Vec<String>,
+    /// First log time exported, integer nanoseconds since the Unix epoch (inclusive).
+    #[arg(long, value_name = "NS", allow_negative_numbers = true)]
+    pub start: Option<i64>,
+    /// Last log time exported, integer nanoseconds since the Unix epoch (inclusive).
+    #[arg(long, value_name = "NS", allow_negative_numbers = true)]
+    pub end: Option<i64>,
+    /// Fail on a damaged chunk instead of skipping it with a warning.
+    #[arg(long)]
+    pub strict: bool,
+    #[command(flatten)]
+    pub quiet: QuietOpt,
+}
+
+#[derive(clap::Args)]
+pub struct StructuresArgs {
+    /// Benchmark tier (1: 2 bricks; 2: 3; 3: 4-7, multi-layer; 4: 6-12, dense).
+    #[arg(long, conflicts_with = "family", required_unless_present = "family",
+          value_parser = clap::value_parser!(u32).range(1..=4))]
+    pub tier: Option<u32>,
+    /// How many specs of the tier (1 to 10000).
+    #[arg(long, default_value_t = 30, value_parser = clap::value_parser!(u64).range(1..=10_000))]
+    pub count: u64,
+    /// Random seed of the drafts (any 64-bit unsigned integer).
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// A large structure instead: wall, pyramid or tower.
+    #[arg(long, value_enum)]
+    pub family: Option<FamilyArg>,
+    /// Bricks in the family structure (1 to 100000).
+    #[arg(long, default_value_t = 100, value_parser = clap::value_parser!(u64).range(1..=100_000))]
+    pub bricks: u64,
+    /// Output folder (created if missing).
+    #[arg(short, long, value_name = "DIR")]
+    pub output: PathBuf,
+    #[command(flatten)]
+    pub catalog: CatalogOpt,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+pub enum FamilyArg {
+    Wall,
+    Pyramid,
+    Tower,
+}
+
+#[derive(clap::Args)]
+pub struct PlanArgs {
+    /// Target spec (YAML), or a folder of specs (searched recursively). Default: the embedded
+    /// reference 7-brick structure.
+    pub spec: Option<PathBuf>,
+    /// Output form: a text report, or the JSON/YAML contract (README.md, `plan`).
+    #[arg(long, value_enum, default_value_t = Format::Text)]
+    pub format: Format,
+    /// Finger width along the brick's side, in studs (1 to 16).
+    #[arg(long, default_value_t = 2, value_parser = clap::value_parser!(u32).range(1..=16))]
+    pub finger_width: u32,
+    /// Finger depth outward from the brick's side, in studs (1 to 16).
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=16))]
+    pub finger_depth: u32,
+    /// Largest subassembly, in bricks (1: no subassemblies; at most 8).
+    #[arg(long, default_value_t = 3, value_parser = clap::value_parser!(u32).range(1..=8))]
+    pub max_unit: u32,
+    /// `long`: long-side grasps only; `all`: also short-side grasps that fit the opening.
+    #[arg(long, value_enum, default_value_t = GraspArg::Long)]
+    pub grasps: GraspArg,
+    /// Gripper opening for short-side grasps, in millimetres (above 0, at most 1000).
+    #[arg(long, default_value_t = 85.0, value_parser = millimetres)]
+    pub max_opening: f64,
+    /// Which footprints carry a press: the plate layer's hull, every footprint's hull, or no
+    /// check.
+    #[arg(long, value_enum, default_value_t = StabilityArg::GroundHull)]
+    pub stability: StabilityArg,
+    /// Give up after this many search states (1 to 10^12; then exit 1, `limit_reached`).
+    #[arg(long, default_value_t = 5_000_000,
+          value_parser = clap::value_parser!(u64).range(1..=1_000_000_000_000))]
+    pub max_states: u64,
+    #[command(flatten)]
+    pub catalog: CatalogOpt,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+pub enum Format {
+    Text,
+    Json,
+    Yaml,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+pub enum GraspArg {
+    Long,
+    All,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+pub enum StabilityArg {
+    GroundHull,
+    FootprintHull,
+    Off,
+}
+
+impl PlanArgs {
+    pub fn config(&self) -> PlanConfig {
+        PlanConfig {
+            finger_width: self.finger_width,
+            finger_depth: self.finger_depth,
+            max_unit: self.max_unit as usize,
+            grasps: match self.grasps {
+                GraspArg::Long => GraspMode::Long,
+                GraspArg::All => GraspMode::All,
+            },
+            max_opening_m: self.max_opening / 1000.0,
+            stability: match self.stability {
+                StabilityArg::GroundHull => Stability::GroundHull,
+                StabilityArg::FootprintHull => Stability::FootprintHull,
+                StabilityArg::Off => Stability::Off,
+            },
+            max_states: self.max_states,
+        }
+    }
+}
