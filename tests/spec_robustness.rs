@@ -13,6 +13,7 @@ fn check(text: &str) {
             assert_eq!(message.lines().count(), 1, "{message:?}");
             let located = match &e {
                 SpecError::Yaml(_) => message.starts_with("malformed YAML"),
+                SpecError::UnknownField(_) => message.contains("unknown field \""),
                 SpecError::Field { .. }
                 | SpecError::DuplicateName { .. }
                 | SpecError::Disconnected { .. } => message.starts_with("brick "),
