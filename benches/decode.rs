@@ -3,11 +3,11 @@
 //! Image, a 10-transform TFMessage), encoded by the synth recorder's CDR writer.
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
-use duplo_batch::ingest::decode::{
+use duplo_batch::msg::CdrEncode;
+use duplo_batch::msg::{
     ChannelSchema, Header, Image, JointState, Registry, TfMessage, TransformStamped, TypedMessage,
     WireFormat,
 };
-use duplo_batch::synth::record::CdrEncode;
 
 const STAMP_NS: i64 = 1_700_000_000_123_456_789;
 

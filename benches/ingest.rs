@@ -18,8 +18,8 @@ use std::collections::BTreeMap;
 use std::hint::black_box;
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
-use duplo_batch::ingest::decode::{ChannelSchema, JointState, Registry, TypedMessage, WireFormat};
 use duplo_batch::ingest::{self, OpenOptions, ReadFilter};
+use duplo_batch::msg::{ChannelSchema, JointState, Registry, TypedMessage, WireFormat};
 
 const JOINTS: usize = 7;
 

@@ -16,10 +16,11 @@ use std::path::Path;
 use std::time::Duration;
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
-use duplo_batch::ingest::decode::typed::{Header, Image, JointState};
+use duplo_batch::msg::CdrEncode;
+use duplo_batch::msg::typed::{Header, Image, JointState};
 use duplo_batch::robot::GripperModel;
 use duplo_batch::robot::ur5::UR5_JOINT_NAMES;
-use duplo_batch::synth::record::{CdrEncode, PipelinedRecorder, Recorder, RecorderOptions};
+use duplo_batch::synth::record::{PipelinedRecorder, Recorder, RecorderOptions};
 
 const W: usize = 640;
 const H: usize = 480;

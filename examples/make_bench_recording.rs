@@ -26,8 +26,8 @@ use std::io::BufWriter;
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
-use duplo_batch::ingest::decode::typed::{Header, Image, JointState, TfMessage, TransformStamped};
-use duplo_batch::synth::record::CdrEncode;
+use duplo_batch::msg::CdrEncode;
+use duplo_batch::msg::typed::{Header, Image, JointState, TfMessage, TransformStamped};
 use mcap::records::MessageHeader;
 use mcap::{Compression, WriteOptions, Writer};
 

@@ -20,11 +20,11 @@ use std::hint::black_box;
 use std::process::ExitCode;
 use std::time::Instant;
 
-use duplo_batch::ingest::decode::{
+use duplo_batch::ingest::{self, Channel, OpenOptions, ReadFilter};
+use duplo_batch::msg::{
     CameraInfo, ChannelSchema, CompressedImage, Decoder, Image, ImageView, JointState, Registry,
     TfMessage, TypedMessage, Value, WireFormat,
 };
-use duplo_batch::ingest::{self, Channel, OpenOptions, ReadFilter};
 
 /// How one channel's messages are decoded.
 enum Decode {
@@ -81,7 +81,7 @@ fn touch(v: &Value) -> u64 {
 
 /// Decodes one message and folds some of its fields into a number.
 fn decode(d: &Decode, bytes: &[u8]) -> Result<u64, String> {
-    let e = |e: duplo_batch::ingest::decode::DecodeError| e.to_string();
+    let e = |e: duplo_batch::msg::DecodeError| e.to_string();
     Ok(match d {
         Decode::Image(w) => {
             let m = black_box(ImageView::decode(bytes, *w).map_err(e)?);

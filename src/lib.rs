@@ -22,6 +22,7 @@ pub mod cli;
 pub mod error;
 pub mod ingest;
 pub mod model;
+pub mod msg;
 pub mod output;
 pub mod plan;
 pub mod robot;

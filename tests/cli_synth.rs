@@ -5,9 +5,9 @@
 use std::path::Path;
 use std::process::{Command, Output};
 
-use duplo_batch::ingest::decode::typed::TfMessage;
-use duplo_batch::ingest::decode::{BrickStateArray, TypedMessage, WireFormat};
 use duplo_batch::ingest::{self, OpenOptions, ReadFilter};
+use duplo_batch::msg::typed::TfMessage;
+use duplo_batch::msg::{BrickStateArray, TypedMessage, WireFormat};
 use nalgebra::{Isometry3, Point3, Quaternion, Translation3, UnitQuaternion};
 
 const SMALL: [&str; 9] = [

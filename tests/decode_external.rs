@@ -10,9 +10,9 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use common::{Case, channel, compare, run_peer};
-use duplo_batch::ingest::decode::layout::resolve;
-use duplo_batch::ingest::decode::msgdef::{Flavor, parse_msg};
-use duplo_batch::ingest::decode::{
+use duplo_batch::msg::layout::resolve;
+use duplo_batch::msg::msgdef::{Flavor, parse_msg};
+use duplo_batch::msg::{
     CameraInfo, ChannelSchema, Image, ImageError, JointState, Registry, TfMessage, TypedMessage,
     WireFormat, raw_pixels,
 };
@@ -274,7 +274,7 @@ fn the_undersized_image_decodes_but_gives_no_pixels() {
 
 #[test]
 fn real_camera_jpegs_decode_to_their_camera_info_size() {
-    use duplo_batch::ingest::decode::{CompressedImage, Pixels, compressed_pixels};
+    use duplo_batch::msg::{CompressedImage, Pixels, compressed_pixels};
     for (bag, size) in [
         ("aruco_images.bag", (1280, 960)),
         ("aruco_marker.bag", (1280, 720)),
@@ -308,7 +308,7 @@ fn real_camera_jpegs_decode_to_their_camera_info_size() {
 /// must be a `NoDefinition` error.
 #[test]
 fn db3_files_without_definitions_decode_through_the_fallback() {
-    use duplo_batch::ingest::decode::DefinitionError;
+    use duplo_batch::msg::DefinitionError;
     let bags = external("rosbag2-test-bags");
     let msgdefs = bags.join("_msgdefs");
     let mut registry = Registry::new().expect("shipped");

@@ -11,7 +11,7 @@ mod common;
 use std::sync::OnceLock;
 
 use common::{Case, channel, compare, run_peer};
-use duplo_batch::ingest::decode::{ChannelSchema, Registry};
+use duplo_batch::msg::{ChannelSchema, Registry};
 
 fn cases() -> &'static [Case] {
     static CASES: OnceLock<Vec<Case>> = OnceLock::new();
@@ -115,10 +115,7 @@ fn ros2idl_constants_arrive_in_the_dictionary() {
     let def = dict.get("sensor_msgs/msg/NavSatStatus").expect("defined");
     assert_eq!(def.constants.len(), 8);
     let no_fix = def.constant("STATUS_NO_FIX").map(|c| c.value.clone());
-    assert_eq!(
-        no_fix,
-        Some(duplo_batch::ingest::decode::msgdef::Literal::Int(-1))
-    );
+    assert_eq!(no_fix, Some(duplo_batch::msg::msgdef::Literal::Int(-1)));
 }
 
 #[test]
@@ -190,7 +187,7 @@ fn every_truncated_sensor_message_is_an_error() {
 mod typed_vs_dynamic {
     //! Each typed fast path must agree with the dynamic decoder on rosbags' bytes.
 
-    use duplo_batch::ingest::decode::{
+    use duplo_batch::msg::{
         CameraInfo, CompressedImage, Header, Image, JointState, TfMessage, TypedMessage, Value,
         WireFormat,
     };
@@ -198,7 +195,7 @@ mod typed_vs_dynamic {
     use super::{Case, cases, channel};
 
     fn dynamic(case: &Case) -> Value {
-        let registry = duplo_batch::ingest::decode::Registry::shared().expect("shipped");
+        let registry = duplo_batch::msg::Registry::shared().expect("shipped");
         let decoder = registry.decoder_for(&channel(case)).expect("decoder");
         decoder.decode(&case.bytes()).expect("dynamic decodes")
     }

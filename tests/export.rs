@@ -1012,7 +1012,7 @@ fn a_truncated_recording_exports_every_complete_message_and_strict_leaves_no_fil
 
 #[test]
 fn every_mutation_the_decoder_accepts_fits_the_columns_of_its_type() {
-    use duplo_batch::ingest::decode::{ChannelSchema, Registry};
+    use duplo_batch::msg::{ChannelSchema, Registry};
     use duplo_batch::output::MessageColumns;
     use duplo_batch::output::schema::message_fields;
 

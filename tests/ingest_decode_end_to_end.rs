@@ -5,8 +5,8 @@
 
 use std::path::{Path, PathBuf};
 
-use duplo_batch::ingest::decode::{ChannelSchema, Decoder, Registry};
 use duplo_batch::ingest::{self, OpenOptions, ReadFilter};
+use duplo_batch::msg::{ChannelSchema, Decoder, Registry};
 
 fn external(rel: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))

@@ -14,10 +14,10 @@ mod common;
 use std::path::Path;
 use std::process::Command;
 
-use duplo_batch::ingest::decode::{
+use duplo_batch::ingest::{self, OpenOptions, ReadFilter, Recording};
+use duplo_batch::msg::{
     CameraInfo, Header, Image, ImageView, JointState, TfMessage, TypedMessage, WireFormat,
 };
-use duplo_batch::ingest::{self, OpenOptions, ReadFilter, Recording};
 use serde_json::Value;
 
 fn write_with_mcap_ros2(path: &Path, compression: &str) -> Value {

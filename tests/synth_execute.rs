@@ -3,8 +3,8 @@
 //! 0 4x2_brick_3, 1 2x2_brick_2, 2-3 the unit's bricks built on the staging area
 //! (2x2_brick_1, 2x2_brick_9), 4 the unit, 5 2x2_brick_4, 6 2x2_brick_7, 7 2x2_brick_5.
 
-use duplo_batch::ingest::decode::ExecutionEvent;
 use duplo_batch::model::{Catalog, TargetSpec};
+use duplo_batch::msg::ExecutionEvent;
 use duplo_batch::robot::{GripperModel, RobotModel, gripper::DEFAULT_GRASP_COMPLIANCE_M};
 use duplo_batch::synth::SynthError;
 use duplo_batch::synth::execute::{Attached, ROBOTIQ_TCP_OFFSET_M, RunStatus, Timeline};

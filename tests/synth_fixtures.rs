@@ -15,11 +15,11 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use duplo_batch::ingest::decode::typed::{Image, JointState, TfMessage};
-use duplo_batch::ingest::decode::{
+use duplo_batch::ingest::{self, OpenOptions, ReadFilter, Recording};
+use duplo_batch::msg::typed::{Image, JointState, TfMessage};
+use duplo_batch::msg::{
     BrickStateArray, ExecutionEvent, FaultLabel, Registry, TypedMessage, WireFormat,
 };
-use duplo_batch::ingest::{self, OpenOptions, ReadFilter, Recording};
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 
 use common::{channel, compare, run_peer};

@@ -16,13 +16,13 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use duplo_batch::ingest::decode::typed::{
+use duplo_batch::ingest::{self, OpenOptions, ReadFilter};
+use duplo_batch::msg::typed::{
     CameraInfo, Header, Image, JointState, RegionOfInterest, TfMessage, TransformStamped,
 };
-use duplo_batch::ingest::decode::{
+use duplo_batch::msg::{
     BrickState, BrickStateArray, ExecutionEvent, FaultLabel, Pose, TypedMessage, WireFormat,
 };
-use duplo_batch::ingest::{self, OpenOptions, ReadFilter};
 use duplo_batch::robot::GripperModel;
 use duplo_batch::robot::ur5::UR5_JOINT_NAMES;
 use duplo_batch::synth::record::{

@@ -2,7 +2,7 @@
 //! with the dynamic decoder and, for the pipeline's types, the typed decoder and the pixel
 //! conversion.
 
-use duplo_batch::ingest::decode::{
+use duplo_batch::msg::{
     CameraInfo, ChannelSchema, CompressedImage, Image, JointState, Registry, TfMessage,
     TypedMessage, WireFormat, compressed_pixels, raw_pixels,
 };

@@ -3,9 +3,9 @@
 //! selector byte, the definition text, a NUL, the message bytes.
 #![no_main]
 
-use duplo_batch::ingest::decode::layout::resolve;
-use duplo_batch::ingest::decode::msgdef::{Flavor, parse_idl, parse_msg};
-use duplo_batch::ingest::decode::{Decoder, WireFormat};
+use duplo_batch::msg::layout::resolve;
+use duplo_batch::msg::msgdef::{Flavor, parse_idl, parse_msg};
+use duplo_batch::msg::{Decoder, WireFormat};
 use libfuzzer_sys::fuzz_target;
 
 const ROOT: &str = "fuzz/msg/Root";

@@ -3,7 +3,7 @@
 
 mod decode_common;
 
-use duplo_batch::ingest::decode::WireFormat;
+use duplo_batch::msg::WireFormat;
 use libfuzzer_sys::fuzz_target;
 
 fuzz_target!(|data: &[u8]| decode_common::decode_all(data, WireFormat::Ros1));

@@ -5,7 +5,7 @@
 //! ([`detect`]), listing channels with their counts, times and message definitions, reading
 //! attachments and metadata records, and iterating raw messages in log-time order over chosen
 //! topics and a time range ([`Recording::messages`]). It hands out serialized bytes plus the
-//! channel's definition text; decoding them is the job of the decoder (`ingest::decode`).
+//! channel's definition text; decoding them is the job of [`crate::msg`].
 //!
 //! Streaming: files are memory-mapped; messages are loaded one chunk (or one sqlite page) at a
 //! time and merged by [`Messages`], so memory follows the chunk size, not the recording's
@@ -28,7 +28,6 @@
 //! ```
 
 mod compression;
-pub mod decode;
 pub mod detect;
 pub mod error;
 mod mcap_guard;

@@ -18,8 +18,8 @@ use arrow::buffer::OffsetBuffer;
 use arrow::datatypes::{DataType, FieldRef, Fields};
 
 use super::schema::{field_type, is_byte_array, item_field, message_fields, time_fields};
-use crate::ingest::decode::msgdef::{ArrayKind, Primitive};
-use crate::ingest::decode::{Elem, FieldLayout, StructLayout, Value};
+use crate::msg::msgdef::{ArrayKind, Primitive};
+use crate::msg::{Elem, FieldLayout, StructLayout, Value};
 
 /// Why a value did not fit its column: the field path and what was found.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -283,7 +283,7 @@ impl StructColumn {
         })
     }
 
-    fn append(&mut self, s: &crate::ingest::decode::Struct, path: &str) -> Result<(), Mismatch> {
+    fn append(&mut self, s: &crate::msg::Struct, path: &str) -> Result<(), Mismatch> {
         if s.fields.len() != self.layout_len {
             return Err(Mismatch(format!(
                 "field `{path}`: {} has {} fields, its definition {}",
@@ -412,8 +412,8 @@ impl MessageColumns {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::ingest::decode::layout::resolve;
-    use crate::ingest::decode::msgdef::{Flavor, parse_msg};
+    use crate::msg::layout::resolve;
+    use crate::msg::msgdef::{Flavor, parse_msg};
     use arrow::array::{Array, AsArray};
     use arrow::datatypes::{Float64Type, UInt32Type};
 
@@ -423,7 +423,7 @@ mod tests {
     }
 
     fn s(name: &str, fields: Vec<(&str, Value)>) -> Value {
-        Value::Struct(crate::ingest::decode::Struct {
+        Value::Struct(crate::msg::Struct {
             type_name: name.into(),
             fields: fields.into_iter().map(|(n, v)| (n.into(), v)).collect(),
         })

@@ -17,8 +17,8 @@ use super::error::OutputError;
 use super::run_id::run_id;
 use super::schema::{TableMeta, message_fields, table_schema};
 use super::writer::{BatchLimits, MAX_MESSAGE_BYTES, TopicWriter, WriterStats};
-use crate::ingest::decode::{ChannelSchema, Decoder, Registry};
 use crate::ingest::{Channel, MessageRef, ReadFilter, Recording};
+use crate::msg::{ChannelSchema, Decoder, Registry};
 
 /// What to export.
 #[derive(Debug, Clone, Default, PartialEq, Eq)]

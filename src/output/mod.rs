@@ -8,7 +8,7 @@
 //! | module | owns |
 //! |---|---|
 //! | [`schema`] | ROS message layout → Arrow schema, the leading columns, the key-value metadata |
-//! | [`builder`] | [`MessageColumns`]: one decoded [`Value`](crate::ingest::decode::Value) per row |
+//! | [`builder`] | [`MessageColumns`]: one decoded [`Value`](crate::msg::Value) per row |
 //! | [`writer`] | [`TopicWriter`]: batches → `NAME.parquet.tmp` → `NAME.parquet` |
 //! | [`atomic`] | [`atomic::Pending`]: the one write-then-rename every written file goes through |
 //! | [`run_id`] | the run id: hex BLAKE3 of the log's bytes |

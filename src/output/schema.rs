@@ -21,8 +21,8 @@ use std::sync::Arc;
 
 use arrow::datatypes::{DataType, Field, FieldRef, Fields, Schema, TimeUnit};
 
-use crate::ingest::decode::msgdef::{ArrayKind, Primitive};
-use crate::ingest::decode::{Elem, FieldLayout, StructLayout};
+use crate::msg::msgdef::{ArrayKind, Primitive};
+use crate::msg::{Elem, FieldLayout, StructLayout};
 
 /// Version of the topic-table layout: the three leading columns and the type mapping above.
 /// Bumped whenever either changes; written as `duplo.schema_version`.
@@ -180,8 +180,8 @@ pub fn table_schema(layout: &StructLayout, meta: &TableMeta) -> Result<Schema, S
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::ingest::decode::layout::resolve;
-    use crate::ingest::decode::msgdef::{Flavor, parse_msg};
+    use crate::msg::layout::resolve;
+    use crate::msg::msgdef::{Flavor, parse_msg};
 
     fn layout(text: &str) -> Arc<StructLayout> {
         let dict = parse_msg(text, "p/msg/T", Flavor::Ros2).expect("parses");

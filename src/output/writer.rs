@@ -23,7 +23,7 @@ use parquet::file::properties::WriterProperties;
 use super::builder::MessageColumns;
 use super::error::OutputError;
 use super::schema::TableMeta;
-use crate::ingest::decode::{StructLayout, Value};
+use crate::msg::{StructLayout, Value};
 
 /// The largest message a table takes (its bytes must fit Arrow's 32-bit offsets in one batch).
 pub const MAX_MESSAGE_BYTES: usize = 1 << 30;

@@ -23,7 +23,7 @@ use rand_chacha::ChaCha8Rng;
 use crate::robot::{GripperModel, LinearMotionConfig, Robot, RobotModel, TimeScaling};
 use crate::robot::{gripper::DEFAULT_GRASP_COMPLIANCE_M, joint_motion, linear_motion, panda};
 
-use crate::ingest::decode::{ExecutionEvent, FaultLabel};
+use crate::msg::{ExecutionEvent, FaultLabel};
 
 use super::SynthError;
 use super::actions::{Action, Destination};

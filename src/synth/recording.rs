@@ -12,11 +12,11 @@ use std::path::{Path, PathBuf};
 
 use nalgebra::Isometry3;
 
-use crate::ingest::decode::duplo::{BrickState, BrickStateArray, Pose};
-use crate::ingest::decode::typed::{
+use crate::model::{Catalog, TargetSpec};
+use crate::msg::duplo::{BrickState, BrickStateArray, Pose};
+use crate::msg::typed::{
     CameraInfo, Header, Image, JointState, RegionOfInterest, TfMessage, TransformStamped,
 };
-use crate::model::{Catalog, TargetSpec};
 
 use super::SynthError;
 use super::camera::CameraModel;

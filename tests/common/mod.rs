@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 
 use anyhow::{Context, Result, bail};
-use duplo_batch::ingest::decode::{ChannelSchema, Value};
+use duplo_batch::msg::{ChannelSchema, Value};
 use serde_json::Value as J;
 
 /// One message as rosbags serialised (or read) it.

@@ -1,23 +1,20 @@
 //! Recording a synthetic run: typed messages → ROS 2 CDR → an MCAP file.
 //!
-//! This module owns the write side of the project's recordings: a hand-written XCDR1
-//! little-endian encoder for the message types a run records ([`cdr`]: no maintained Rust
-//! crate writes ROS 2 CDR without a DDS stack — see that module), the `ros2msg` schema texts
-//! with their dependency blocks ([`schema`]), the MCAP [`Recorder`] (zstd chunks, summary with
+//! This module owns the MCAP side of the project's recordings; the messages themselves (their
+//! CDR encoders beside their decoders, and the `ros2msg` schema texts with their dependency
+//! blocks) are [`crate::msg`]'s. Here: the MCAP [`Recorder`] (zstd chunks, summary with
 //! statistics and indexes, `<path>.tmp` renamed on finish, byte-identical output for the same
 //! calls), and [`PipelinedRecorder`], which moves compression and file I/O to a writer thread
 //! so a renderer on the calling thread is not held up.
 //!
 //! | module | owns |
 //! |---|---|
-//! | [`cdr`] | [`CdrWriter`], [`CdrEncode`] for Image, CameraInfo, JointState, TFMessage and `duplo_msgs` |
-//! | [`schema`] | [`ros2msg_schema`]: `.msg` text + `MSG:` dependency blocks from `schemas/ros/` |
 //! | [`recorder`] | [`Recorder`], [`RecorderOptions`], [`RecordSummary`], [`RecordError`] |
 //! | [`pipelined`] | [`PipelinedRecorder`]: encode here, compress and write on a bounded queue's thread |
 //!
 //! ```
 //! use std::collections::BTreeMap;
-//! use duplo_batch::ingest::decode::typed::{Header, JointState};
+//! use duplo_batch::msg::typed::{Header, JointState};
 //! use duplo_batch::synth::record::{Recorder, RecorderOptions};
 //!
 //! let dir = tempfile::tempdir()?;
@@ -37,12 +34,8 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
-pub mod cdr;
 pub mod pipelined;
 pub mod recorder;
-pub mod schema;
 
-pub use cdr::{CdrEncode, CdrError, CdrWriter};
 pub use pipelined::PipelinedRecorder;
 pub use recorder::{LIBRARY, RecordError, RecordSummary, Recorder, RecorderOptions};
-pub use schema::ros2msg_schema;

@@ -14,8 +14,8 @@ use std::path::PathBuf;
 use std::sync::mpsc::{Receiver, SyncSender, sync_channel};
 use std::thread::JoinHandle;
 
-use super::cdr::CdrEncode;
 use super::recorder::{RecordError, RecordSummary, Recorder};
+use crate::msg::CdrEncode;
 
 /// One call, as the writer thread replays it.
 enum Job {

@@ -2,7 +2,7 @@
 //! `<path>.tmp` and renamed to `<path>` by [`Recorder::finish`].
 //!
 //! Built on the `mcap` crate's writer: zstd chunks, `ros2msg` schemas with dependency blocks
-//! ([`super::schema`]), message encoding `cdr`, one channel per topic registered on its first
+//! ([`crate::msg::schema`]), message encoding `cdr`, one channel per topic registered on its first
 //! message, sequence numbers per channel, `publish_time = log_time`, and a summary section
 //! with statistics, schema/channel repeats, chunk, attachment and metadata indexes and summary
 //! offsets (the crate's defaults, kept explicit below). Nothing reads a clock: attachment
@@ -18,8 +18,7 @@ use std::path::{Path, PathBuf};
 use mcap::records::{MessageHeader, Metadata};
 use mcap::{Attachment, Compression, WriteOptions, Writer};
 
-use super::cdr::{CdrEncode, CdrError};
-use super::schema::ros2msg_schema;
+use crate::msg::{CdrEncode, CdrError, ros2msg_schema};
 use crate::output::atomic::Pending;
 
 /// The MCAP header's `library`: fixed, so recordings do not depend on who wrote them when.
@@ -393,9 +392,9 @@ impl Recorder {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::ingest::decode::typed::{Header, JointState};
-    use crate::ingest::decode::{ExecutionEvent, TypedMessage, WireFormat};
     use crate::ingest::{self, OpenOptions, ReadFilter};
+    use crate::msg::typed::{Header, JointState};
+    use crate::msg::{ExecutionEvent, TypedMessage, WireFormat};
     use crate::output::atomic::tmp_path;
     use crate::synth::record::PipelinedRecorder;
 

@@ -3,81 +3,31 @@
 //! A schema is the root type's `.msg` text, then for each type it uses (depth first, in field
 //! order, each once) a line of 80 `=`, a line `MSG: pkg/Type` and that type's text — the layout
 //! rosbag2 and Foxglove write and `mcap-ros2-support`, rosbags and our own registry parse. The
-//! texts are those shipped in `schemas/ros/` (embedded here for the types this module encodes;
-//! `ingest::decode::registry` embeds the whole directory for decoding).
+//! texts are the shipped ones of `schemas/ros/` ([`super::shipped`], the table the registry
+//! decodes with).
 
-use crate::ingest::decode::msgdef::{BaseType, Flavor, parse_msg};
+use super::msgdef::{BaseType, Flavor, parse_msg};
 
-/// (canonical type name, `.msg` text) of every type a recorded message may contain.
-const DEFINITIONS: &[(&str, &str)] = &[
-    (
-        "builtin_interfaces/msg/Time",
-        include_str!("../../../schemas/ros/builtin_interfaces/msg/Time.msg"),
-    ),
-    (
-        "std_msgs/msg/Header",
-        include_str!("../../../schemas/ros/std_msgs/msg/Header.msg"),
-    ),
-    (
-        "geometry_msgs/msg/Point",
-        include_str!("../../../schemas/ros/geometry_msgs/msg/Point.msg"),
-    ),
-    (
-        "geometry_msgs/msg/Quaternion",
-        include_str!("../../../schemas/ros/geometry_msgs/msg/Quaternion.msg"),
-    ),
-    (
-        "geometry_msgs/msg/Pose",
-        include_str!("../../../schemas/ros/geometry_msgs/msg/Pose.msg"),
-    ),
-    (
-        "geometry_msgs/msg/Vector3",
-        include_str!("../../../schemas/ros/geometry_msgs/msg/Vector3.msg"),
-    ),
-    (
-        "geometry_msgs/msg/Transform",
-        include_str!("../../../schemas/ros/geometry_msgs/msg/Transform.msg"),
-    ),
-    (
-        "geometry_msgs/msg/TransformStamped",
-        include_str!("../../../schemas/ros/geometry_msgs/msg/TransformStamped.msg"),
-    ),
-    (
-        "tf2_msgs/msg/TFMessage",
-        include_str!("../../../schemas/ros/tf2_msgs/msg/TFMessage.msg"),
-    ),
-    (
-        "sensor_msgs/msg/Image",
-        include_str!("../../../schemas/ros/sensor_msgs/msg/Image.msg"),
-    ),
-    (
-        "sensor_msgs/msg/RegionOfInterest",
-        include_str!("../../../schemas/ros/sensor_msgs/msg/RegionOfInterest.msg"),
-    ),
-    (
-        "sensor_msgs/msg/CameraInfo",
-        include_str!("../../../schemas/ros/sensor_msgs/msg/CameraInfo.msg"),
-    ),
-    (
-        "sensor_msgs/msg/JointState",
-        include_str!("../../../schemas/ros/sensor_msgs/msg/JointState.msg"),
-    ),
-    (
-        "duplo_msgs/msg/ExecutionEvent",
-        include_str!("../../../schemas/ros/duplo_msgs/msg/ExecutionEvent.msg"),
-    ),
-    (
-        "duplo_msgs/msg/BrickState",
-        include_str!("../../../schemas/ros/duplo_msgs/msg/BrickState.msg"),
-    ),
-    (
-        "duplo_msgs/msg/BrickStateArray",
-        include_str!("../../../schemas/ros/duplo_msgs/msg/BrickStateArray.msg"),
-    ),
-    (
-        "duplo_msgs/msg/FaultLabel",
-        include_str!("../../../schemas/ros/duplo_msgs/msg/FaultLabel.msg"),
-    ),
+/// The types a recorded message may contain (their texts are [`super::shipped`]'s).
+#[cfg(test)]
+const RECORDED: &[&str] = &[
+    "builtin_interfaces/msg/Time",
+    "std_msgs/msg/Header",
+    "geometry_msgs/msg/Point",
+    "geometry_msgs/msg/Quaternion",
+    "geometry_msgs/msg/Pose",
+    "geometry_msgs/msg/Vector3",
+    "geometry_msgs/msg/Transform",
+    "geometry_msgs/msg/TransformStamped",
+    "tf2_msgs/msg/TFMessage",
+    "sensor_msgs/msg/Image",
+    "sensor_msgs/msg/RegionOfInterest",
+    "sensor_msgs/msg/CameraInfo",
+    "sensor_msgs/msg/JointState",
+    "duplo_msgs/msg/ExecutionEvent",
+    "duplo_msgs/msg/BrickState",
+    "duplo_msgs/msg/BrickStateArray",
+    "duplo_msgs/msg/FaultLabel",
 ];
 
 /// The separator line rosbag2 writes between definitions.
@@ -85,10 +35,7 @@ const SEPARATOR: &str =
     "================================================================================";
 
 fn text_of(type_name: &str) -> Option<&'static str> {
-    DEFINITIONS
-        .iter()
-        .find(|(name, _)| *name == type_name)
-        .map(|(_, text)| *text)
+    super::shipped::definition(type_name)
 }
 
 /// The message types `type_name`'s fields name directly, in field order.
@@ -146,12 +93,12 @@ pub fn ros2msg_schema(type_name: &str) -> Option<String> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::ingest::decode::{ChannelSchema, Registry};
+    use crate::msg::{ChannelSchema, Registry};
 
     #[test]
     fn every_embedded_type_has_a_complete_schema_that_our_registry_resolves() {
         let registry = Registry::shared().expect("shipped");
-        for (name, _) in DEFINITIONS {
+        for name in RECORDED {
             let schema = ros2msg_schema(name).unwrap_or_else(|| panic!("{name}"));
             // Decoding from the schema alone: the registry fills nothing we forgot, because a
             // fresh dictionary built from the text must contain every dependency.

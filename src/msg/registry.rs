@@ -14,7 +14,7 @@ use super::layout::resolve;
 use super::msgdef::{DefinitionError, Flavor, TypeDict, canonical_name, parse_idl, parse_msg};
 use super::wire::WireFormat;
 
-include!("shipped.rs");
+use super::shipped::SHIPPED;
 
 /// What a container reader hands over about one channel.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -7,7 +7,7 @@
 //! [`FieldType`] and default, constants). Names are canonical `pkg/msg/Type` whatever the
 //! source spelled (`pkg/Type`, `Type` inside package `pkg`, `Header`, `pkg::msg::Type`).
 //!
-//! Nothing here reads files or decodes bytes; [`crate::ingest::decode::layout`] resolves a
+//! Nothing here reads files or decodes bytes; [`crate::msg::layout`] resolves a
 //! dictionary into the plan the decoders walk.
 
 mod idl;

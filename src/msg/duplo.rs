@@ -11,6 +11,7 @@
 
 use super::error::DecodeError;
 use super::typed::{Header, Reader, TypedMessage};
+use super::wire::{CdrEncode, CdrWriter};
 
 /// `geometry_msgs/Pose`: metres and a unit quaternion.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -165,6 +166,59 @@ fn read_fault_label(r: &mut Reader<'_, '_>) -> Result<FaultLabel, DecodeError> {
         magnitude: r.f64("magnitude")?,
         detail: r.string("detail")?,
     })
+}
+
+// ---- writing: the same field order, as CDR ----
+
+impl CdrEncode for ExecutionEvent {
+    fn encode_fields(&self, w: &mut CdrWriter) {
+        w.stamp(self.stamp_nanos);
+        w.u32(self.step);
+        w.string(&self.brick, "brick");
+        w.string(&self.state, "state");
+        w.u32(self.attempt);
+        w.string(&self.result, "result");
+        w.string(&self.detail, "detail");
+    }
+}
+
+impl CdrEncode for BrickState {
+    fn encode_fields(&self, w: &mut CdrWriter) {
+        encode_brick(self, w);
+    }
+}
+
+fn encode_brick(b: &BrickState, w: &mut CdrWriter) {
+    w.string(&b.name, "name");
+    w.string(&b.brick_type, "type");
+    w.string(&b.color, "color");
+    w.pose(&b.pose);
+    w.string(&b.attached_to, "attached_to");
+}
+
+impl CdrEncode for BrickStateArray {
+    fn size_hint(&self) -> usize {
+        32 + self.bricks.len() * 128
+    }
+
+    fn encode_fields(&self, w: &mut CdrWriter) {
+        w.header(&self.header);
+        w.len(self.bricks.len(), "bricks");
+        for b in &self.bricks {
+            encode_brick(b, w);
+        }
+    }
+}
+
+impl CdrEncode for FaultLabel {
+    fn encode_fields(&self, w: &mut CdrWriter) {
+        w.stamp(self.stamp_nanos);
+        w.u32(self.step);
+        w.string(&self.brick, "brick");
+        w.string(&self.mode, "mode");
+        w.f64(self.magnitude);
+        w.string(&self.detail, "detail");
+    }
 }
 
 #[cfg(test)]

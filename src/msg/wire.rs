@@ -14,8 +14,26 @@
 //! check it; a sequence bound counts elements. Every read checks the bytes left first, and a count read from the data is checked against
 //! what the rest of the message can hold before anything is allocated for it.
 
+//!
+//! The writer beside the reader: [`CdrWriter`] writes XCDR1 little-endian by the same rules
+//! (the 4-byte header `00 01 00 00`, alignment from its end, strings with their NUL), and
+//! [`CdrEncode`] is implemented next to each typed decoder (`typed`, `duplo`), so a message
+//! type's field order is written down once per direction, in one file. Every encoder is
+//! round-tripped through the decoders (`round_trip` tests) and, for whole recordings, through
+//! rosbags and mcap-ros2-support (`tests/synth_record_interop.rs`).
+//!
+//! Why the writer is hand-written (nothing below was built here; from the crates' docs): no
+//! maintained Rust crate writes ROS 2 CDR for *dynamic* schemas without a DDS stack. `re_cdr`
+//! 0.1 decodes only and ignores the encapsulation header; its later releases add a writer but
+//! need rustc >= 1.96. `cdr` 0.2 and `cdr-encoding` 0.10 (RustDDS) are serde-based writers for
+//! *static* types: they would need a mirror struct per type plus a check of ROS 2's string and
+//! bool conventions. `ros2_message` is little-endian-only and untested; `ros2-interfaces-*`,
+//! `r2r` and `rclrs` pull a DDS stack or a ROS 2 install.
+
+use super::duplo::Pose;
 use super::error::{DecodeError, WireError};
 use super::msgdef::Primitive;
+use super::typed::{Header, TypedMessage};
 use super::value::Value;
 
 /// Which serialization a cursor reads.
@@ -284,6 +302,186 @@ impl<'a> Cursor<'a> {
         if self.format == WireFormat::Cdr && self.remaining() > 0 {
             self.pos += 1;
         }
+    }
+}
+
+// ---- the writer ----
+
+/// Why a value cannot be written as CDR (lengths are `u32` on the wire).
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum CdrError {
+    #[error("{type_name}: field `{field}` has {len} elements, more than CDR's u32 length holds")]
+    TooLong {
+        type_name: &'static str,
+        field: &'static str,
+        len: usize,
+    },
+}
+
+/// A growing little-endian CDR message, header included.
+///
+/// Writes never fail; a string or sequence too long for its `u32` length is remembered and
+/// reported once by [`CdrWriter::finish`], so encoders stay straight-line code.
+#[derive(Debug, Clone)]
+pub struct CdrWriter {
+    buf: Vec<u8>,
+    type_name: &'static str,
+    error: Option<CdrError>,
+}
+
+/// Bytes of the encapsulation header; alignment counts from its end.
+pub(crate) const HEADER_LEN: usize = 4;
+/// CDR little-endian (`CDR_LE`), no options.
+pub(crate) const ENCAPSULATION_LE: [u8; HEADER_LEN] = [0x00, 0x01, 0x00, 0x00];
+
+impl CdrWriter {
+    /// An empty message of `type_name` with room for `capacity` body bytes.
+    pub fn with_capacity(type_name: &'static str, capacity: usize) -> Self {
+        let mut buf = Vec::with_capacity(capacity + HEADER_LEN);
+        buf.extend_from_slice(&ENCAPSULATION_LE);
+        Self {
+            buf,
+            type_name,
+            error: None,
+        }
+    }
+
+    /// The finished message, or the first length that did not fit.
+    pub fn finish(self) -> Result<Vec<u8>, CdrError> {
+        match self.error {
+            Some(e) => Err(e),
+            None => Ok(self.buf),
+        }
+    }
+
+    fn align(&mut self, n: usize) {
+        let pad = (n - (self.buf.len() - HEADER_LEN) % n) % n;
+        self.buf.resize(self.buf.len() + pad, 0);
+    }
+
+    pub fn u8(&mut self, v: u8) {
+        self.buf.push(v);
+    }
+
+    pub fn bool(&mut self, v: bool) {
+        self.buf.push(u8::from(v));
+    }
+
+    pub fn u32(&mut self, v: u32) {
+        self.align(4);
+        self.buf.extend_from_slice(&v.to_le_bytes());
+    }
+
+    pub fn i32(&mut self, v: i32) {
+        self.align(4);
+        self.buf.extend_from_slice(&v.to_le_bytes());
+    }
+
+    pub fn f64(&mut self, v: f64) {
+        self.align(8);
+        self.buf.extend_from_slice(&v.to_le_bytes());
+    }
+
+    /// Fixed-size `float64[N]`: no length on the wire.
+    pub fn f64_array(&mut self, v: &[f64]) {
+        if v.is_empty() {
+            return;
+        }
+        self.align(8);
+        for x in v {
+            self.buf.extend_from_slice(&x.to_le_bytes());
+        }
+    }
+
+    /// A sequence or string length; `field` names it if it does not fit in `u32`.
+    pub fn len(&mut self, len: usize, field: &'static str) {
+        let n = match u32::try_from(len) {
+            Ok(n) => n,
+            Err(_) => {
+                self.fail(field, len);
+                u32::MAX
+            }
+        };
+        self.u32(n);
+    }
+
+    fn fail(&mut self, field: &'static str, len: usize) {
+        if self.error.is_none() {
+            self.error = Some(CdrError::TooLong {
+                type_name: self.type_name,
+                field,
+                len,
+            });
+        }
+    }
+
+    /// `string`: length counting the NUL, bytes, NUL.
+    pub fn string(&mut self, s: &str, field: &'static str) {
+        self.len(s.len() + 1, field);
+        self.buf.extend_from_slice(s.as_bytes());
+        self.buf.push(0);
+    }
+
+    /// `uint8[]`: count, bytes.
+    pub fn bytes(&mut self, b: &[u8], field: &'static str) {
+        self.len(b.len(), field);
+        self.buf.extend_from_slice(b);
+    }
+
+    /// `float64[]`: count, values.
+    pub fn f64_seq(&mut self, v: &[f64], field: &'static str) {
+        self.len(v.len(), field);
+        self.f64_array(v);
+    }
+
+    /// `string[]`: count, strings.
+    pub fn string_seq(&mut self, v: &[String], field: &'static str) {
+        self.len(v.len(), field);
+        for s in v {
+            self.string(s, field);
+        }
+    }
+
+    /// `builtin_interfaces/Time` from nanoseconds (`sec` floors, `nanosec` in 0..1e9).
+    pub fn stamp(&mut self, nanos: i64) {
+        let sec = nanos.div_euclid(1_000_000_000);
+        // In range by construction: rem_euclid is in 0..1e9.
+        let nanosec = nanos.rem_euclid(1_000_000_000) as u32;
+        // Times past 2038 (or before 1901) do not fit ROS 2's int32 seconds: saturate.
+        let sec = i32::try_from(sec).unwrap_or(if sec < 0 { i32::MIN } else { i32::MAX });
+        self.i32(sec);
+        self.u32(nanosec);
+    }
+
+    /// ROS 2 `std_msgs/Header` (`seq`, a ROS 1 field, is not written).
+    pub fn header(&mut self, h: &Header) {
+        self.stamp(h.stamp_nanos);
+        self.string(&h.frame_id, "header.frame_id");
+    }
+
+    /// `geometry_msgs/Pose`.
+    pub fn pose(&mut self, p: &Pose) {
+        self.f64_array(&p.position);
+        self.f64_array(&p.orientation);
+    }
+}
+
+/// A message type this writer can encode as ROS 2 CDR.
+/// Its type name is the decoder's ([`TypedMessage::TYPE_NAME`]): one name per type.
+pub trait CdrEncode: TypedMessage {
+    /// Writes the fields in definition order.
+    fn encode_fields(&self, w: &mut CdrWriter);
+
+    /// Body bytes to reserve up front (a hint; images use their pixel count).
+    fn size_hint(&self) -> usize {
+        256
+    }
+
+    /// The whole message, encapsulation header included.
+    fn to_cdr(&self) -> Result<Vec<u8>, CdrError> {
+        let mut w = CdrWriter::with_capacity(Self::TYPE_NAME, self.size_hint());
+        self.encode_fields(&mut w);
+        w.finish()
     }
 }
 

@@ -7,7 +7,7 @@
 //! converted to `i64` nanoseconds (`stamp_nanos`), as everywhere in duplo-batch.
 
 use super::error::{DecodeError, WireError};
-use super::wire::{Cursor, WireFormat};
+use super::wire::{CdrEncode, CdrWriter, Cursor, WireFormat};
 
 /// A message type with a typed decoder.
 pub trait TypedMessage: Sized {
@@ -394,6 +394,83 @@ fn read_transform(r: &mut Reader<'_, '_>) -> Result<TransformStamped, DecodeErro
         translation: r.f64_array("transform.translation")?,
         rotation: r.f64_array("transform.rotation")?,
     })
+}
+
+// ---- writing: the same field order, as CDR ----
+
+impl CdrEncode for Image {
+    fn size_hint(&self) -> usize {
+        self.data.len() + 64 + self.header.frame_id.len() + self.encoding.len()
+    }
+
+    fn encode_fields(&self, w: &mut CdrWriter) {
+        w.header(&self.header);
+        w.u32(self.height);
+        w.u32(self.width);
+        w.string(&self.encoding, "encoding");
+        w.bool(self.is_bigendian);
+        w.u32(self.step);
+        w.bytes(&self.data, "data");
+    }
+}
+
+impl CdrEncode for CameraInfo {
+    fn size_hint(&self) -> usize {
+        400 + 8 * self.d.len()
+    }
+
+    fn encode_fields(&self, w: &mut CdrWriter) {
+        w.header(&self.header);
+        w.u32(self.height);
+        w.u32(self.width);
+        w.string(&self.distortion_model, "distortion_model");
+        w.f64_seq(&self.d, "d");
+        w.f64_array(&self.k);
+        w.f64_array(&self.r);
+        w.f64_array(&self.p);
+        w.u32(self.binning_x);
+        w.u32(self.binning_y);
+        w.u32(self.roi.x_offset);
+        w.u32(self.roi.y_offset);
+        w.u32(self.roi.height);
+        w.u32(self.roi.width);
+        w.bool(self.roi.do_rectify);
+    }
+}
+
+impl CdrEncode for JointState {
+    fn size_hint(&self) -> usize {
+        64 + self.name.iter().map(|n| n.len() + 8).sum::<usize>()
+            + 8 * (self.position.len() + self.velocity.len() + self.effort.len())
+    }
+
+    fn encode_fields(&self, w: &mut CdrWriter) {
+        w.header(&self.header);
+        w.string_seq(&self.name, "name");
+        w.f64_seq(&self.position, "position");
+        w.f64_seq(&self.velocity, "velocity");
+        w.f64_seq(&self.effort, "effort");
+    }
+}
+
+impl CdrEncode for TfMessage {
+    fn size_hint(&self) -> usize {
+        8 + self.transforms.len() * 128
+    }
+
+    fn encode_fields(&self, w: &mut CdrWriter) {
+        w.len(self.transforms.len(), "transforms");
+        for t in &self.transforms {
+            encode_transform(t, w);
+        }
+    }
+}
+
+fn encode_transform(t: &TransformStamped, w: &mut CdrWriter) {
+    w.header(&t.header);
+    w.string(&t.child_frame_id, "transforms.child_frame_id");
+    w.f64_array(&t.translation);
+    w.f64_array(&t.rotation);
 }
 
 #[cfg(test)]

@@ -1,24 +1,28 @@
-//! Message decoding: definitions → type dictionary → decoders → values, typed messages, pixels.
+//! ROS messages, both ways: definitions → type dictionary → decoders → values, typed messages
+//! with their CDR encoders, pixels, and the schema texts a recording carries.
 //!
-//! This module owns everything between a channel's raw message bytes (as the container
-//! readers in [`crate::ingest`] hand them out) and decoded data; it does no file I/O (the
-//! standard definitions of `schemas/ros/` are embedded with `include_str!`).
+//! The one neutral vocabulary of messages: ingest decodes with it what the container readers
+//! hand out, output lays its tables out from it, synth writes with it. It owns everything
+//! between a message's bytes and typed or dynamic data, and does no file I/O (the standard
+//! definitions of `schemas/ros/` are embedded with `include_str!`).
 //!
 //! | module | owns |
 //! |---|---|
 //! | [`msgdef`] | `ros2msg`, `ros1msg` and `ros2idl` text → [`TypeDict`], errors with line and column |
 //! | [`layout`] | a dictionary resolved into the [`StructLayout`] tree the decoders walk |
-//! | `wire` | the CDR / ROS 1 byte cursor (encapsulation, byte order, alignment, lengths) |
+//! | [`wire`] | the CDR / ROS 1 byte cursor (encapsulation, byte order, alignment, lengths), and beside it [`CdrWriter`] and [`CdrEncode`] |
 //! | `dynamic` | [`Decoder`]: bytes → [`Value`] tree, driven by the definition alone |
 //! | [`value`] | the [`Value`] tree |
 //! | [`registry`] | a channel's schema or the shipped definitions → [`Decoder`] |
 //! | [`image`] | raw and compressed (JPEG, PNG, compressedDepth) images → [`Pixels`] |
-//! | [`typed`] | direct decoders for Image, CompressedImage, CameraInfo, JointState, TFMessage |
-//! | [`duplo`] | direct decoders for `duplo_msgs`: ExecutionEvent, BrickState(Array), FaultLabel |
+//! | [`typed`] | Image, CompressedImage, CameraInfo, JointState, TFMessage: each one's decoder and encoder |
+//! | [`duplo`] | `duplo_msgs` ExecutionEvent, BrickState(Array), FaultLabel: decoder and encoder |
+//! | [`shipped`] | the one table of shipped `.msg` definitions |
+//! | [`schema`] | [`ros2msg_schema`]: a type's `.msg` text + `MSG:` dependency blocks, as recordings carry it |
 //! | [`error`] | [`DecodeError`] |
 //!
 //! ```
-//! use duplo_batch::ingest::decode::{ChannelSchema, Registry};
+//! use duplo_batch::msg::{ChannelSchema, Registry};
 //! let registry = Registry::shared()?;
 //! let channel = ChannelSchema {
 //!     type_name: "std_msgs/msg/String",
@@ -47,9 +51,13 @@ pub mod image;
 pub mod layout;
 pub mod msgdef;
 pub mod registry;
+#[cfg(test)]
+mod round_trip;
+pub mod schema;
+pub mod shipped;
 pub mod typed;
 pub mod value;
-mod wire;
+pub mod wire;
 
 pub use duplo::{BrickState, BrickStateArray, ExecutionEvent, FaultLabel, Pose};
 pub use dynamic::Decoder;
@@ -58,9 +66,10 @@ pub use image::{ImageError, Pixels, compressed_pixels, raw_pixels, raw_pixels_vi
 pub use layout::{Elem, FieldLayout, StructLayout};
 pub use msgdef::{DefinitionError, TypeDict};
 pub use registry::{ChannelSchema, Registry};
+pub use schema::ros2msg_schema;
 pub use typed::{
     CameraInfo, CompressedImage, Header, Image, ImageView, JointState, TfMessage, TransformStamped,
     TypedMessage,
 };
 pub use value::{Struct, Value};
-pub use wire::WireFormat;
+pub use wire::{CdrEncode, CdrError, CdrWriter, WireFormat};
