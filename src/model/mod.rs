@@ -2,6 +2,7 @@
 //! lattice, and the voxel structure they describe.
 
 pub mod catalog;
+pub mod names;
 pub mod spec;
 pub mod structure;
 pub mod yaml;

@@ -18,7 +18,10 @@ pub enum SynthError {
     Config(String),
     /// The planner found no assembly order.
     #[error("the target spec has no feasible assembly order ({status}): {reason}")]
-    Infeasible { status: String, reason: String },
+    Infeasible {
+        status: crate::plan::Status,
+        reason: String,
+    },
     /// A motion the arm cannot make.
     #[error("step {step} (brick {brick:?}), {phase}, TCP goal ({:.3}, {:.3}, {:.3}) m in base: {source}", goal_m[0], goal_m[1], goal_m[2])]
     Motion {

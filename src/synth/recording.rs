@@ -23,33 +23,11 @@ use super::camera::CameraModel;
 use super::execute::{FrameRow, JointRow, RunStatus, Timeline};
 use super::fault::Fault;
 use super::layout::{Layout, WORKSPACE_CENTRE_M};
+use crate::model::names::{frames, topics};
 use super::record::{PipelinedRecorder, Recorder, RecorderOptions};
 use super::render::{DepthNoise, RenderConfig, Renderer, RgbdFrame};
 use super::run::{GENERATOR_VERSION, RunConfig, Simulation, simulate};
 use super::scene::{BrickView, FrameScene, Glare, GripperView, Plate, Table, Workspace};
-
-/// Topics (DESIGN.md defaults).
-pub mod topics {
-    pub const COLOR: &str = "/camera/color/image_raw";
-    pub const COLOR_INFO: &str = "/camera/color/camera_info";
-    pub const DEPTH: &str = "/camera/aligned_depth_to_color/image_raw";
-    pub const DEPTH_INFO: &str = "/camera/aligned_depth_to_color/camera_info";
-    pub const JOINT_STATES: &str = "/joint_states";
-    pub const TF: &str = "/tf";
-    pub const TF_STATIC: &str = "/tf_static";
-    pub const EVENT: &str = "/assembly/event";
-    pub const GT_BRICKS: &str = "/gt/bricks";
-    pub const GT_FAULT: &str = "/gt/fault";
-}
-
-/// Frame names (DESIGN.md).
-pub mod frames {
-    pub const BASE: &str = "base";
-    pub const TOOL0: &str = "tool0";
-    pub const CAMERA: &str = "camera_color_optical_frame";
-    pub const ASSEMBLY_PLATE: &str = "assembly_plate";
-    pub const PICK_PLATE: &str = "pick_plate";
-}
 
 /// Frames rendered per batch.
 const RENDER_BATCH: usize = 16;

@@ -147,7 +147,7 @@ pub fn simulate(config: &RunConfig) -> Result<Simulation, SynthError> {
     let report = plan(&config.spec, &config.plan);
     if !report.is_feasible() {
         return Err(SynthError::Infeasible {
-            status: report.status.to_string(),
+            status: report.status,
             reason: infeasible_reason(&report),
         });
     }
