@@ -5,9 +5,9 @@
 //! checked through the typed decoders. Needs `DUPLO_PYTHON` (see `decode_rosbags.rs`).
 
 mod common;
+use common::external;
 
 use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
 
 use common::{Case, channel, compare, run_peer};
 use duplo_batch::msg::layout::resolve;
@@ -16,12 +16,6 @@ use duplo_batch::msg::{
     CameraInfo, ChannelSchema, Image, ImageError, JointState, Registry, TfMessage, TypedMessage,
     WireFormat, raw_pixels,
 };
-
-fn external(rel: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../shared/external")
-        .join(rel)
-}
 
 const ALL_TYPES: &str = "rosbags-rs-all-types/tests/test_bags";
 

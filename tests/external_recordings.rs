@@ -4,18 +4,14 @@
 //! type and count, and for some topics the first messages' log time, raw length and raw sha256)
 //! and with the facts the SOURCE.md files give.
 
+mod common;
+use common::{external, hex};
+
 use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
 
 use duplo_batch::ingest::{self, Format, OpenOptions, ReadFilter, Recording};
 use serde_json::Value;
 use sha2::{Digest, Sha256};
-
-fn external(rel: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../shared/external")
-        .join(rel)
-}
 
 /// rosbags writes ROS 1 types ROS 2 style (`pkg/msg/Type`).
 fn ros2_style(t: &str) -> String {
@@ -23,10 +19,6 @@ fn ros2_style(t: &str) -> String {
         Some((pkg, name)) if !name.contains('/') => format!("{pkg}/msg/{name}"),
         _ => t.to_string(),
     }
-}
-
-fn hex(bytes: &[u8]) -> String {
-    bytes.iter().map(|b| format!("{b:02x}")).collect()
 }
 
 type Conn = (String, String, u64);

@@ -3,16 +3,11 @@
 //! the registry builds from that channel's own definition (or the shipped ones where the
 //! file has none), and the undersized Image of the rosbags-rs bags still decodes as a message.
 
-use std::path::{Path, PathBuf};
+mod common;
+use common::external;
 
 use duplo_batch::ingest::{self, OpenOptions, ReadFilter};
 use duplo_batch::msg::{ChannelSchema, Decoder, Registry};
-
-fn external(rel: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../shared/external")
-        .join(rel)
-}
 
 /// Opens `rel`, decodes every message, returns (messages, decoded).
 fn decode_all(rel: &str) -> (usize, usize, Vec<String>) {

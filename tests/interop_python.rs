@@ -7,6 +7,7 @@
 //! exports `DUPLO_PYTHON`. A missing peer fails this test; it is never skipped.
 
 mod common;
+use common::hex;
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -29,10 +30,6 @@ fn write_with_peers(dir: &Path) -> Value {
         String::from_utf8_lossy(&out.stderr)
     );
     serde_json::from_slice(&out.stdout).unwrap()
-}
-
-fn hex(b: &[u8]) -> String {
-    b.iter().map(|x| format!("{x:02x}")).collect()
 }
 
 #[test]

@@ -4,6 +4,9 @@
 //! broken one fails with exactly the one-line error listed below (as arrow-rs's bad_data.rs
 //! does for Parquet). A new fixture that is in none of these lists fails the first test.
 
+mod common;
+use common::external;
+
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
 
@@ -36,12 +39,6 @@ const BROKEN: [(&str, &str); 2] = [
 /// Readable fixtures that rosbags refuses, each asserted in its own test below.
 const EDGE_CASES: [&str; 1] =
     ["webviz-fixtures/packages/webviz-core/public/fixtures/bag-with-empty-message-definition.bag"];
-
-fn external(rel: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../shared/external")
-        .join(rel)
-}
 
 fn walk(dir: &Path, out: &mut Vec<PathBuf>) {
     for e in std::fs::read_dir(dir).unwrap() {

@@ -25,4 +25,3 @@ pub mod frames {
     pub const ASSEMBLY_PLATE: &str = "assembly_plate";
     pub const PICK_PLATE: &str = "pick_plate";
 }
-

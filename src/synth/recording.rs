@@ -23,11 +23,11 @@ use super::camera::CameraModel;
 use super::execute::{FrameRow, JointRow, RunStatus, Timeline};
 use super::fault::Fault;
 use super::layout::{Layout, WORKSPACE_CENTRE_M};
-use crate::model::names::{frames, topics};
 use super::record::{PipelinedRecorder, Recorder, RecorderOptions};
 use super::render::{DepthNoise, RenderConfig, Renderer, RgbdFrame};
 use super::run::{GENERATOR_VERSION, RunConfig, Simulation, simulate};
 use super::scene::{BrickView, FrameScene, Glare, GripperView, Plate, Table, Workspace};
+use crate::model::names::{frames, topics};
 
 /// Frames rendered per batch.
 const RENDER_BATCH: usize = 16;
