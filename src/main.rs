@@ -50,7 +50,9 @@ enum Command {
         /// Print the report as JSON (the contract in README.md, `inspect`).
         #[arg(long)]
         json: bool,
-        /// Fail on a damaged chunk instead of skipping it with a warning.
+        /// Read the whole recording to verify the report: every chunk decompressed and
+        /// CRC-checked, every channel's count checked against the index; any damage, a file
+        /// cut short included, fails (exit 2).
         #[arg(long)]
         strict: bool,
     },
@@ -436,6 +438,9 @@ fn cmd_catalog(catalog: &Catalog) -> Result<ExitCode, Failure> {
 
 fn cmd_inspect(log: &std::path::Path, json: bool, strict: bool) -> Result<ExitCode, Failure> {
     let recording = ingest::open(log, &OpenOptions { strict })?;
+    if strict {
+        recording.verify()?;
+    }
     let report = InspectReport::of(&recording);
     for warning in &report.warnings {
         eprintln!("warning: {warning}");

@@ -162,3 +162,189 @@ fn json_of_a_ros1_bag_with_lz4_chunks() {
         (Some("tf/tfMessage"), Some("ros1"), Some(2688))
     );
 }
+
+// ---- `inspect --strict` reads every chunk ----
+
+const N: u64 = 200;
+
+/// An MCAP of 200 messages on `/a` and `/b` in uncompressed (or zstd) chunks of about 2 kB,
+/// with a summary; its bytes and chunk indexes.
+fn chunked_mcap(
+    compression: Option<mcap::Compression>,
+) -> (Vec<u8>, Vec<mcap::records::ChunkIndex>) {
+    let mut w = mcap::WriteOptions::new()
+        .compression(compression)
+        .chunk_size(Some(2048))
+        .profile("ros2")
+        .create(std::io::Cursor::new(Vec::new()))
+        .unwrap();
+    let schema = w
+        .add_schema("std_msgs/msg/String", "ros2msg", b"string data")
+        .unwrap();
+    let a = w
+        .add_channel(schema, "/a", "cdr", &Default::default())
+        .unwrap();
+    let b = w
+        .add_channel(schema, "/b", "cdr", &Default::default())
+        .unwrap();
+    for i in 0..N {
+        let header = mcap::records::MessageHeader {
+            channel_id: if i % 2 == 0 { a } else { b },
+            sequence: i as u32,
+            log_time: 1_000 + i * 10,
+            publish_time: 1_000 + i * 10,
+        };
+        w.write_to_known_channel(&header, &[i as u8; 64]).unwrap();
+    }
+    let chunks = w.finish().unwrap().chunk_indexes.clone();
+    (w.into_inner().into_inner(), chunks)
+}
+
+/// Where the records of the chunk record at `chunk` start (the compression name is `name`).
+fn records_at(chunk: u64, name: &str) -> usize {
+    chunk as usize + 9 + 8 + 8 + 8 + 4 + 4 + name.len() + 8
+}
+
+fn write(dir: &tempfile::TempDir, name: &str, bytes: &[u8]) -> PathBuf {
+    let path = dir.path().join(name);
+    std::fs::write(&path, bytes).unwrap();
+    path
+}
+
+fn stderr(out: &Output) -> String {
+    String::from_utf8_lossy(&out.stderr).into_owned()
+}
+
+#[test]
+fn strict_finds_a_chunk_whose_crc_does_not_match() {
+    let (mut bytes, chunks) = chunked_mcap(None);
+    let c = &chunks[2];
+    let end = (c.chunk_start_offset + c.chunk_length) as usize;
+    bytes[end - 10] ^= 0xff;
+    let records = &bytes[records_at(c.chunk_start_offset, "")..end];
+    let computed = crc32fast::hash(records);
+    let at = c.chunk_start_offset as usize + 9 + 24;
+    let stored = u32::from_le_bytes(bytes[at..at + 4].try_into().unwrap());
+    let dir = tempfile::tempdir().unwrap();
+    let log = write(&dir, "flipped.mcap", &bytes);
+    // The summary is whole, so the report is made without reading the chunk.
+    let out = inspect(&[], &log);
+    assert_eq!((out.status.code(), stderr(&out)), (Some(0), String::new()));
+    let out = inspect(&["--strict"], &log);
+    assert_eq!(out.status.code(), Some(2));
+    assert_eq!(
+        stderr(&out),
+        format!(
+            "error: {}: chunk at byte {}: CRC mismatch (stored {stored:#010x}, computed {computed:#010x})\n",
+            log.display(),
+            c.chunk_start_offset
+        )
+    );
+    assert!(out.stdout.is_empty());
+}
+
+#[test]
+fn strict_finds_a_chunk_that_does_not_decompress_to_its_size() {
+    let (mut bytes, chunks) = chunked_mcap(Some(mcap::Compression::Zstd));
+    let c = &chunks[1];
+    let at = c.chunk_start_offset as usize + 9 + 16;
+    let size = u64::from_le_bytes(bytes[at..at + 8].try_into().unwrap());
+    bytes[at..at + 8].copy_from_slice(&(size + 7).to_le_bytes());
+    let dir = tempfile::tempdir().unwrap();
+    let log = write(&dir, "size.mcap", &bytes);
+    assert_eq!(inspect(&[], &log).status.code(), Some(0));
+    let out = inspect(&["--strict", "--json"], &log);
+    assert_eq!(out.status.code(), Some(2));
+    assert_eq!(
+        stderr(&out),
+        format!(
+            "error: {}: at byte {}: chunk: zstd decompression failed: decompressed to only {size} bytes, header claims {}\n",
+            log.display(),
+            c.chunk_start_offset,
+            size + 7
+        )
+    );
+}
+
+#[test]
+fn strict_finds_counts_that_differ_from_the_index() {
+    // The first message of the first chunk moved from /a to /b; its CRC is dropped (0: none).
+    let (mut bytes, chunks) = chunked_mcap(None);
+    let c = &chunks[0];
+    let crc_at = c.chunk_start_offset as usize + 9 + 24;
+    bytes[crc_at..crc_at + 4].copy_from_slice(&0u32.to_le_bytes());
+    let mut at = records_at(c.chunk_start_offset, "");
+    while bytes[at] != 0x05 {
+        at += 9 + u64::from_le_bytes(bytes[at + 1..at + 9].try_into().unwrap()) as usize;
+    }
+    let channel = u16::from_le_bytes([bytes[at + 9], bytes[at + 10]]);
+    bytes[at + 9..at + 11].copy_from_slice(&(channel + 1).to_le_bytes());
+    let dir = tempfile::tempdir().unwrap();
+    let log = write(&dir, "moved.mcap", &bytes);
+    assert_eq!(inspect(&[], &log).status.code(), Some(0));
+    let out = inspect(&["--strict"], &log);
+    assert_eq!(out.status.code(), Some(2));
+    assert_eq!(
+        stderr(&out),
+        format!(
+            "error: {}: topic /a: the index lists {} messages, the chunks hold {}\n",
+            log.display(),
+            N / 2,
+            N / 2 - 1
+        )
+    );
+}
+
+#[test]
+fn strict_refuses_a_truncated_file_that_plain_inspect_reports_with_a_warning() {
+    let bytes = std::fs::read(external("evo-tf-bags/test/data/nav2_turtlebot.mcap")).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let log = write(&dir, "half.mcap", &bytes[..bytes.len() / 2]);
+    let out = inspect(&[], &log);
+    assert_eq!(out.status.code(), Some(0));
+    assert!(
+        stderr(&out).starts_with(&format!(
+            "warning: {}: truncated at byte 58: record (opcode 0x06) claims 362450 bytes, 252630 remain; kept the ",
+            log.display()
+        )),
+        "{}",
+        stderr(&out)
+    );
+    let out = inspect(&["--strict"], &log);
+    assert_eq!(out.status.code(), Some(2));
+    assert_eq!(
+        stderr(&out),
+        format!(
+            "error: {}: truncated at byte 58: record (opcode 0x06) claims 362450 bytes, 252630 remain\n",
+            log.display()
+        )
+    );
+    let bag = std::fs::read(external("rosbagjs-fixtures/fixtures/example-lz4.bag")).unwrap();
+    let log = write(&dir, "head.bag", &bag[..200_000]);
+    let out = inspect(&["--strict"], &log);
+    assert_eq!(out.status.code(), Some(2));
+    assert_eq!(
+        stderr(&out),
+        format!(
+            "error: {}: truncated at byte 4117: record data claims 216940 bytes, 195835 remain\n",
+            log.display()
+        )
+    );
+}
+
+#[test]
+fn strict_passes_whole_recordings_of_every_format() {
+    for rel in [
+        "evo-tf-bags/test/data/nav2_turtlebot.mcap",
+        "rosbagjs-fixtures/fixtures/example-lz4.bag",
+        "rosbagjs-fixtures/fixtures/example-bz2.bag",
+        "rosbag2-test-bags/rosbag2_py/test/resources/sqlite3/talker",
+    ] {
+        let out = inspect(&["--strict"], &external(rel));
+        assert_eq!(
+            (out.status.code(), stderr(&out)),
+            (Some(0), String::new()),
+            "{rel}"
+        );
+    }
+}

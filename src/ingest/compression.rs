@@ -3,6 +3,11 @@
 //! The uncompressed size in a chunk header is untrusted: the output buffer grows only with
 //! bytes the decompressor really produces (at most the claimed size plus one, to detect a
 //! lie), never pre-allocated to the claimed size.
+//!
+//! A chunk cut off by the end of the file ([`decompress_prefix`]) is stream-decompressed as far
+//! as its bytes go: every block the decompressor completes before the input runs out is kept
+//! (zstd and lz4 in blocks of at most 128 KiB and 4 MiB, bz2 in blocks of 100–900 kB), again at
+//! most the claimed size.
 
 use std::io::Read;
 
@@ -92,6 +97,48 @@ pub(crate) fn decompress(
     }
 }
 
+/// What a cut chunk's compressed prefix `data` yields: every byte the `compression`
+/// decompressor produces before its input runs out (or it meets damage), at most `claimed`.
+/// Uncompressed data (`""`, `none`) is its own prefix, capped at `claimed`.
+pub(crate) fn decompress_prefix(
+    compression: &str,
+    data: &[u8],
+    claimed: u64,
+) -> Result<Vec<u8>, DecompressError> {
+    match compression {
+        "" | "none" => {
+            let n = usize::try_from(claimed)
+                .unwrap_or(usize::MAX)
+                .min(data.len());
+            Ok(data[..n].to_vec())
+        }
+        "zstd" => match zstd::stream::read::Decoder::with_buffer(data) {
+            Ok(decoder) => Ok(read_until_stuck(decoder, data.len(), claimed)),
+            Err(e) => Err(DecompressError::Failed(e.to_string())),
+        },
+        "lz4" => Ok(read_until_stuck(
+            lz4_flex::frame::FrameDecoder::new(data),
+            data.len(),
+            claimed,
+        )),
+        "bz2" => Ok(read_until_stuck(
+            bzip2::read::BzDecoder::new(data),
+            data.len(),
+            claimed,
+        )),
+        other => Err(DecompressError::Unknown(other.to_string())),
+    }
+}
+
+/// Everything `reader` yields, at most `claimed` bytes, until it ends or fails: the error of a
+/// cut stream is where its prefix ends, not a failure. The buffer grows with what is produced.
+fn read_until_stuck(reader: impl Read, input_len: usize, claimed: u64) -> Vec<u8> {
+    let mut out = Vec::with_capacity(initial_capacity(input_len, claimed));
+    // `read_to_end` keeps the bytes read before an error.
+    let _stopped = reader.take(claimed).read_to_end(&mut out);
+    out
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -157,6 +204,57 @@ mod tests {
         assert_eq!(
             err,
             DecompressError::Failed("decompressed to more than 10 bytes, header claims 10".into())
+        );
+    }
+
+    /// The plain text of each kind, compressed in several blocks, cut in the middle.
+    fn cut_in_half(compression: &str, plain: &[u8]) -> Vec<u8> {
+        let whole = match compression {
+            // One frame of 128 KiB blocks, as an MCAP writer makes a chunk.
+            "zstd" => zstd_of(plain),
+            "lz4" => {
+                use lz4_flex::frame::{BlockSize, FrameEncoder, FrameInfo};
+                let info = FrameInfo::new().block_size(BlockSize::Max64KB);
+                let mut lz = FrameEncoder::with_frame_info(info, Vec::new());
+                lz.write_all(plain).unwrap();
+                lz.finish().unwrap()
+            }
+            _ => {
+                let mut bz = bzip2::write::BzEncoder::new(Vec::new(), bzip2::Compression::new(1));
+                bz.write_all(plain).unwrap();
+                bz.finish().unwrap()
+            }
+        };
+        whole[..whole.len() / 2].to_vec()
+    }
+
+    #[test]
+    fn a_cut_stream_yields_the_blocks_before_the_cut_and_never_more_than_claimed() {
+        // 1 MB of varied text: zstd blocks of 128 KiB, lz4 of 64 KiB, bz2 of 100 kB.
+        let mut x = 7u32;
+        let plain: Vec<u8> = (0..1_000_000)
+            .map(|_| {
+                x = x.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+                b"abcdefghij"[(x >> 28) as usize % 10]
+            })
+            .collect();
+        for compression in ["zstd", "lz4", "bz2"] {
+            let cut = cut_in_half(compression, &plain);
+            let got = decompress_prefix(compression, &cut, plain.len() as u64).unwrap();
+            assert!(
+                !got.is_empty() && got.len() < plain.len(),
+                "{compression}: {} bytes",
+                got.len()
+            );
+            assert_eq!(got[..], plain[..got.len()], "{compression}");
+            let capped = decompress_prefix(compression, &cut, 1000).unwrap();
+            assert_eq!(capped[..], plain[..1000], "{compression}");
+        }
+        assert_eq!(decompress_prefix("", b"abcdef", 4).unwrap(), b"abcd");
+        assert_eq!(decompress_prefix("none", b"ab", 4).unwrap(), b"ab");
+        assert_eq!(
+            decompress_prefix("brotli", b"x", 1),
+            Err(DecompressError::Unknown("brotli".into()))
         );
     }
 

@@ -58,6 +58,15 @@ pub enum IngestError {
         offset: u64,
         reason: String,
     },
+    /// Reading every chunk found another number of messages on a channel than the index that
+    /// the recording was listed from ([`crate::ingest::Recording::verify`]).
+    #[error("{}: topic {topic}: the index lists {listed} messages, the chunks hold {found}", path.display())]
+    CountMismatch {
+        path: PathBuf,
+        topic: String,
+        listed: u64,
+        found: u64,
+    },
     /// A ROS 2 bag's sqlite database could not be queried.
     #[error("{}: sqlite: {error}", path.display())]
     Sqlite {
@@ -128,6 +137,20 @@ impl Warning {
         Warning {
             message: format!("{error}; {what_was_done}"),
         }
+    }
+}
+
+impl Warning {
+    /// The warning for a chunk that the end of the file cuts (`error` says where): the
+    /// `messages` whose records lie wholly inside the first `kept` bytes of its records were
+    /// read, of the `size` its header claims.
+    pub(crate) fn cut_chunk(error: &IngestError, messages: u64, kept: usize, size: u64) -> Self {
+        Warning::from_error(
+            error,
+            &format!(
+                "kept the {messages} messages wholly inside the first {kept} of its {size} uncompressed bytes"
+            ),
+        )
     }
 }
 

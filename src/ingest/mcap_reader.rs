@@ -11,6 +11,12 @@
 //! chunk's records and then repeats its error; and a file without a summary still has to be
 //! read in log-time order, which the crate's indexed reader cannot do without chunk indexes.
 //!
+//! A file cut short inside a chunk keeps that chunk's whole records: its header is read, the
+//! stored records that remain are stream-decompressed as far as they go (or, uncompressed, taken
+//! as they are), and every record that ends inside what they yield is read; the warning names
+//! the chunk's offset and what was kept. Such a chunk's CRC, which covers all of it, is not
+//! checked. [`RecordStream::verifying`] (`inspect --strict`) makes any cut an error instead.
+//!
 //! Bounds: a record length is checked against the bytes that remain before anything is sliced
 //! or allocated (a length that lies reads as a truncation); the lengths inside a record are
 //! checked by [`super::mcap_guard`] before the crate parses it (the crate would reserve a
@@ -31,12 +37,12 @@ use std::sync::Arc;
 use mcap::records::{ChunkHeader, Record, op};
 use mcap::sans_io::{SummaryReadEvent, SummaryReader, SummaryReaderOptions};
 
-use super::compression::{DecompressError, decompress};
-use super::error::{IngestError, Warnings};
+use super::compression::{DecompressError, decompress, decompress_prefix};
+use super::error::{IngestError, Warning, Warnings};
 use super::prefetch::{Prefetch, default_window};
 use super::recording::{
-    Attachment, Channel, ChannelTally, ChunkSpan, MetadataRecord, Msg, Payload, ReadFilter, Schema,
-    Segment, SegmentIter, SharedBuf, map_file, time_ns,
+    Attachment, Channel, ChannelTally, ChunkSpan, MetadataRecord, Msg, Payload, ReadFilter,
+    ReadTally, Schema, Segment, SegmentIter, SharedBuf, map_file, time_ns,
 };
 
 /// The 8 bytes that open (and close) every MCAP file.
@@ -64,6 +70,68 @@ struct OpenChunk<'a> {
     offset: u64,
     content: Cow<'a, [u8]>,
     pos: usize,
+    /// Set when the end of the file cuts this chunk: its records end where the content ends.
+    cut: Option<CutTally>,
+}
+
+/// What is known of a chunk the end of the file cuts, for the warning given once its whole
+/// records have been read.
+struct CutTally {
+    reason: String,
+    uncompressed_size: u64,
+    messages: u64,
+}
+
+/// A chunk record that the end of the file cuts after its header: its compression, claimed
+/// uncompressed size, and where in the file its records' bytes that remain lie.
+struct CutChunk {
+    compression: String,
+    uncompressed_size: u64,
+    data: std::ops::Range<usize>,
+}
+
+/// The chunk record at `pos` of `buf` when the end of the file cuts it after its header (the
+/// fixed fields and the compression name); `None` when it is no chunk or its header is cut.
+fn cut_chunk(buf: &[u8], pos: usize) -> Option<CutChunk> {
+    if *buf.get(pos)? != op::CHUNK {
+        return None;
+    }
+    let body_start = pos.checked_add(9)?;
+    let body = buf.get(body_start..)?;
+    let u64_at = |at: usize| -> Option<u64> {
+        Some(u64::from_le_bytes(
+            body.get(at..at.checked_add(8)?)?.try_into().ok()?,
+        ))
+    };
+    let uncompressed_size = u64_at(16)?;
+    let name_len = u32::from_le_bytes(body.get(28..32)?.try_into().ok()?) as usize;
+    let name_end = 32usize.checked_add(name_len)?;
+    let compression = std::str::from_utf8(body.get(32..name_end)?)
+        .ok()?
+        .to_string();
+    let records_length = u64_at(name_end)?;
+    let data_start = body_start + name_end + 8;
+    let remain = (buf.len() - data_start) as u64;
+    (records_length > remain).then_some(CutChunk {
+        compression,
+        uncompressed_size,
+        data: data_start..buf.len(),
+    })
+}
+
+/// The bytes a cut chunk still yields: its compressed prefix decompressed as far as it goes
+/// (see [`decompress_prefix`]); uncompressed records stay in `buf`, capped at the claimed size.
+fn cut_chunk_content<'b>(buf: &'b [u8], cut: &CutChunk) -> Option<Cow<'b, [u8]>> {
+    let data = &buf[cut.data.clone()];
+    if cut.compression.is_empty() {
+        let n = usize::try_from(cut.uncompressed_size)
+            .unwrap_or(usize::MAX)
+            .min(data.len());
+        return Some(Cow::Borrowed(&data[..n]));
+    }
+    decompress_prefix(&cut.compression, data, cut.uncompressed_size)
+        .ok()
+        .map(Cow::Owned)
 }
 
 enum Located {
@@ -84,17 +152,20 @@ enum Located {
 
 /// Reads an MCAP file front to back, records of chunks in place of the chunk, as the
 /// conformance suite's streaming reader does. Damage ends the stream with a warning
-/// (truncation) or skips the chunk with a warning (CRC mismatch, unknown compression, records
+/// (truncation, after the whole records of a chunk it cuts) or skips the chunk with a warning (CRC mismatch, unknown compression, records
 /// overrunning the chunk); with `strict`, the chunk damage is an error instead.
 pub struct RecordStream<'a> {
     path: &'a Path,
     buf: &'a [u8],
     pos: usize,
     strict: bool,
+    /// A file that ends early is an error, not a warning ([`RecordStream::verifying`]).
+    whole_file: bool,
     state: State,
     chunk: Option<OpenChunk<'a>>,
     warnings: Warnings,
     compressions: BTreeSet<String>,
+    chunks: u64,
 }
 
 /// The range of the next record inside `content` from `pos`: `(opcode, body start, body end)`.
@@ -192,11 +263,25 @@ impl<'a> RecordStream<'a> {
             buf,
             pos: 0,
             strict,
+            whole_file: false,
             state: State::Start,
             chunk: None,
             warnings: Warnings::default(),
             compressions: BTreeSet::new(),
+            chunks: 0,
         }
+    }
+
+    /// This stream, checking that the file is whole: a file that ends early (cut chunk,
+    /// missing footer) is an [`IngestError::Truncated`] instead of a warning.
+    pub fn verifying(mut self) -> Self {
+        self.whole_file = true;
+        self
+    }
+
+    /// Chunk records met so far (cut and skipped ones included).
+    pub fn chunk_count(&self) -> u64 {
+        self.chunks
     }
 
     /// Damage skipped so far.
@@ -220,11 +305,53 @@ impl<'a> RecordStream<'a> {
     ) -> Result<Option<Located>, IngestError> {
         self.state = State::Done;
         let e = IngestError::truncated(self.path, offset, reason);
-        self.warnings.push(super::error::Warning::from_error(
-            &e,
-            "the rest of the file is not read",
-        ));
+        if self.whole_file {
+            return Err(e);
+        }
+        self.warnings
+            .push(Warning::from_error(&e, "the rest of the file is not read"));
         Ok(None)
+    }
+
+    /// Opens the chunk at `self.pos` that the end of the file cuts, so that its whole records
+    /// are read; `false` when there is none (or nothing of it can be read).
+    fn open_cut_chunk(&mut self, reason: &str) -> bool {
+        if self.whole_file {
+            return false;
+        }
+        let Some(cut) = cut_chunk(self.buf, self.pos) else {
+            return false;
+        };
+        self.chunks += 1;
+        self.compressions.insert(cut.compression.clone());
+        let buf: &'a [u8] = self.buf;
+        let Some(content) = cut_chunk_content(buf, &cut) else {
+            return false;
+        };
+        self.chunk = Some(OpenChunk {
+            offset: self.pos as u64,
+            content,
+            pos: 0,
+            cut: Some(CutTally {
+                reason: reason.to_string(),
+                uncompressed_size: cut.uncompressed_size,
+                messages: 0,
+            }),
+        });
+        self.pos = self.buf.len();
+        true
+    }
+
+    /// The warning for the cut chunk whose records were all read; the stream ends.
+    fn close_cut_chunk(&mut self, offset: u64, kept: usize, tally: CutTally) {
+        self.state = State::Done;
+        let e = IngestError::truncated(self.path, offset, tally.reason);
+        self.warnings.push(Warning::cut_chunk(
+            &e,
+            tally.messages,
+            kept,
+            tally.uncompressed_size,
+        ));
     }
 
     fn outer(&mut self) -> Result<Option<Located>, IngestError> {
@@ -245,6 +372,9 @@ impl<'a> RecordStream<'a> {
             }
             Ok(None) => Ok(None),
             Err(reason) => {
+                if self.open_cut_chunk(&reason) {
+                    return Ok(None);
+                }
                 let pos = self.pos as u64;
                 self.stop_truncated(pos, reason)
             }
@@ -265,6 +395,7 @@ impl<'a> RecordStream<'a> {
                     offset,
                     content,
                     pos: 0,
+                    cut: None,
                 });
                 Ok(())
             }
@@ -276,10 +407,25 @@ impl<'a> RecordStream<'a> {
         let Some(chunk) = self.chunk.as_mut() else {
             return Ok(None);
         };
-        match next_range(&chunk.content, chunk.pos) {
+        let next = next_range(&chunk.content, chunk.pos);
+        if chunk.cut.is_some() && !matches!(next, Ok(Some(_))) {
+            // A cut chunk ends where its last whole record ends.
+            if let Some(mut chunk) = self.chunk.take()
+                && let Some(tally) = chunk.cut.take()
+            {
+                self.close_cut_chunk(chunk.offset, chunk.pos, tally);
+            }
+            return Ok(None);
+        }
+        match next {
             Ok(Some((op, start, end))) => {
                 let offset = chunk.pos as u64;
                 chunk.pos = end;
+                if let Some(tally) = chunk.cut.as_mut()
+                    && op == op::MESSAGE
+                {
+                    tally.messages += 1;
+                }
                 Ok(Some(Located::Inner {
                     offset,
                     chunk: chunk.offset,
@@ -341,6 +487,9 @@ impl<'a> RecordStream<'a> {
                         continue;
                     }
                     let Some(l) = self.outer()? else {
+                        if self.chunk.is_some() {
+                            continue; // a chunk cut by the end of the file
+                        }
                         return Ok(None);
                     };
                     match l {
@@ -349,7 +498,10 @@ impl<'a> RecordStream<'a> {
                             op: op::CHUNK,
                             start,
                             end,
-                        } => self.open_chunk(offset, start, end)?,
+                        } => {
+                            self.chunks += 1;
+                            self.open_chunk(offset, start, end)?
+                        }
                         Located::Outer { op: op::FOOTER, .. } => {
                             self.state = State::AfterFooter;
                             return Ok(Some(l));
@@ -866,6 +1018,29 @@ fn scan_fatal(e: &IngestError) -> bool {
 }
 
 impl McapSource {
+    /// Reads every record of the file, as `mcap doctor` does: each chunk decompressed and
+    /// CRC-checked, each record parsed, the messages counted per channel. Any damage, a file
+    /// that ends early included, is the error.
+    pub(crate) fn read_all(&self) -> Result<ReadTally, IngestError> {
+        let mut stream = RecordStream::new(&self.path, &self.map, true).verifying();
+        let mut counts: BTreeMap<u16, u64> = BTreeMap::new();
+        while let Some(item) = stream.next_record() {
+            if let Record::Message { header, .. } = item?.record {
+                *counts.entry(header.channel_id).or_default() += 1;
+            }
+        }
+        let mut tally = ReadTally {
+            chunks: stream.chunk_count(),
+            ..ReadTally::default()
+        };
+        for (id, n) in counts {
+            if let Some(&channel) = self.channel_index.get(&id) {
+                *tally.messages.entry(channel).or_default() += n;
+            }
+        }
+        Ok(tally)
+    }
+
     /// Maps `path` and learns its channels, from the summary when it is complete, else by one
     /// linear scan (which also covers files without summary and truncated files).
     pub(crate) fn open(
@@ -1036,6 +1211,8 @@ impl McapSource {
                     }
                 }
                 Ok(None) => break,
+                // The record the end of the file cuts; the open-time scan warned about it.
+                Err(_) if chunk.cut => break,
                 Err(reason) => {
                     let e = IngestError::corrupt(
                         path,
@@ -1079,6 +1256,8 @@ pub(crate) struct ChunkBytes {
     buf: SharedBuf,
     start: usize,
     end: usize,
+    /// The end of the file cuts the chunk: the bytes end inside a record, which is not read.
+    cut: bool,
 }
 
 impl ChunkBytes {
@@ -1087,6 +1266,7 @@ impl ChunkBytes {
             start: 0,
             end: map.len(),
             buf: Arc::clone(map) as SharedBuf,
+            cut: false,
         }
     }
 
@@ -1122,19 +1302,45 @@ fn prepare_chunk(
     offset: u64,
 ) -> Result<Option<ChunkBytes>, IngestError> {
     let buf: &[u8] = map;
-    let Record::Chunk { header, data } = record_at(path, buf, offset, op::CHUNK)? else {
+    let record = match record_at(path, buf, offset, op::CHUNK) {
+        Ok(record) => record,
+        Err(e) => return cut_chunk_bytes(map, offset).map(Some).ok_or(e),
+    };
+    let Record::Chunk { header, data } = record else {
         return Ok(None);
     };
-    Ok(Some(match chunk_content(path, offset, &header, data)? {
+    Ok(Some(chunk_bytes(
+        map,
+        chunk_content(path, offset, &header, data)?,
+    )))
+}
+
+/// The whole records of the chunk at `offset` that the end of the file cuts (the open-time
+/// scan warned about it); `None` when the record there is not such a chunk.
+fn cut_chunk_bytes(map: &Arc<memmap2::Mmap>, offset: u64) -> Option<ChunkBytes> {
+    let cut = cut_chunk(map, usize::try_from(offset).ok()?)?;
+    let mut bytes = chunk_bytes(map, cut_chunk_content(map, &cut)?);
+    bytes.cut = true;
+    Some(bytes)
+}
+
+/// `content` as chunk bytes: a range of the map when it borrows from it, else its own buffer.
+fn chunk_bytes(map: &Arc<memmap2::Mmap>, content: Cow<'_, [u8]>) -> ChunkBytes {
+    match content {
         Cow::Borrowed(b) => {
             let whole = ChunkBytes::whole_map(map);
-            match whole.payload(buf, Cow::Borrowed(b)) {
-                Payload::Shared { buf, start, end } => ChunkBytes { buf, start, end },
+            match whole.payload(map, Cow::Borrowed(b)) {
+                Payload::Shared { buf, start, end } => ChunkBytes {
+                    buf,
+                    start,
+                    end,
+                    cut: false,
+                },
                 Payload::Owned(v) => owned_chunk(v),
             }
         }
         Cow::Owned(v) => owned_chunk(v),
-    }))
+    }
 }
 
 fn owned_chunk(v: Vec<u8>) -> ChunkBytes {
@@ -1142,5 +1348,6 @@ fn owned_chunk(v: Vec<u8>) -> ChunkBytes {
         start: 0,
         end: v.len(),
         buf: Arc::new(v) as SharedBuf,
+        cut: false,
     }
 }

@@ -45,6 +45,7 @@ use std::rc::Rc;
 
 pub use detect::{Detected, detect};
 pub use error::{IngestError, Warning, Warnings};
+use recording::ReadTally;
 pub use recording::{
     Attachment, Channel, Format, MessageRef, Messages, MetadataRecord, RawMessage, ReadFilter,
     Schema,
@@ -54,12 +55,24 @@ use mcap_reader::McapSource;
 use rosbag1::Rosbag1Source;
 use rosbag2::{Rosbag2Contents, Rosbag2Source};
 
+/// What [`Recording::verify`] read.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct Verified {
+    /// Chunks decompressed and checked (MCAP, ROS 1).
+    pub chunks: u64,
+    /// Messages found in them, each counted against the channel's listed count.
+    pub messages: u64,
+    /// Whether the counts were compared (not for ROS 2 sqlite storage, which has no chunks).
+    pub counts_checked: bool,
+}
+
 /// How to open a recording.
 #[derive(Debug, Clone, Default, PartialEq, Eq)]
 pub struct OpenOptions {
     /// Damaged chunks (CRC mismatch, unknown compression, records overrunning the chunk) and
     /// malformed records are errors instead of being skipped with a warning. A truncated file
-    /// is a warning either way: everything before the cut is read.
+    /// is a warning either way: every whole message before the cut is read, those inside a
+    /// chunk that the cut splits included ([`Recording::verify`] makes it an error).
     pub strict: bool,
 }
 
@@ -279,6 +292,44 @@ impl Recording {
         Messages::new(segments)
     }
 
+    /// Reads the whole recording to check what opening reported, as `mcap doctor` does: every
+    /// chunk is decompressed and CRC-checked, every record parsed, and the messages found on
+    /// each channel must be the count the index (or the scan) listed. Any damage is the error,
+    /// a file cut short included: this is `inspect --strict`.
+    pub fn verify(&self) -> Result<Verified, IngestError> {
+        let (tally, counts_checked) = match &self.source {
+            Source::Mcap(files) => (read_all(files)?, true),
+            Source::Rosbag1(bag) => (bag.read_all()?, true),
+            Source::Rosbag2(bag) => {
+                let (files, has_db3) = bag.mcap_files();
+                (read_all(files)?, !has_db3)
+            }
+        };
+        if counts_checked {
+            self.check_counts(&tally)?;
+        }
+        Ok(Verified {
+            chunks: tally.chunks,
+            messages: tally.messages.values().sum(),
+            counts_checked,
+        })
+    }
+
+    fn check_counts(&self, tally: &ReadTally) -> Result<(), IngestError> {
+        for ch in &self.channels {
+            let found = tally.messages.get(&ch.index).copied().unwrap_or(0);
+            if found != ch.message_count {
+                return Err(IngestError::CountMismatch {
+                    path: self.path.clone(),
+                    topic: ch.topic.clone(),
+                    listed: ch.message_count,
+                    found,
+                });
+            }
+        }
+        Ok(())
+    }
+
     /// The MCAP summary section as the `mcap` crate reads it (single MCAP files only).
     pub fn mcap_summary(&self) -> Option<&mcap::Summary> {
         match &self.source {
@@ -286,6 +337,15 @@ impl Recording {
             _ => None,
         }
     }
+}
+
+/// [`McapSource::read_all`] over several files, added up.
+fn read_all(files: &[McapSource]) -> Result<ReadTally, IngestError> {
+    let mut tally = ReadTally::default();
+    for f in files {
+        tally.add(f.read_all()?);
+    }
+    Ok(tally)
 }
 
 #[cfg(test)]

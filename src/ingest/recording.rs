@@ -117,6 +117,24 @@ impl ChannelTally {
     }
 }
 
+/// What reading a whole file found ([`crate::ingest::Recording::verify`]): its chunks and the
+/// messages per recording channel.
+#[derive(Debug, Default, Clone, PartialEq, Eq)]
+pub(crate) struct ReadTally {
+    pub chunks: u64,
+    /// Recording channel index → messages found.
+    pub messages: BTreeMap<usize, u64>,
+}
+
+impl ReadTally {
+    pub(crate) fn add(&mut self, other: ReadTally) {
+        self.chunks += other.chunks;
+        for (channel, n) in other.messages {
+            *self.messages.entry(channel).or_default() += n;
+        }
+    }
+}
+
 /// A file stored inside a recording (MCAP attachment).
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Attachment {

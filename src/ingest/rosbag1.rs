@@ -9,18 +9,20 @@
 //! header (fields "name=value" each prefixed by a u32 length), data_len u32, data`; chunks are
 //! uncompressed, bz2 or lz4 (frame format) and are decompressed through
 //! [`super::compression`], which never allocates more than the data yields. Every length is
-//! checked against the bytes that remain before it is used.
+//! checked against the bytes that remain before it is used. A bag cut short inside a chunk
+//! keeps the chunk's whole records: its data is decompressed as far as it goes (or read as it
+//! is, uncompressed) and every record ending inside that is read, with one warning.
 
 use std::borrow::Cow;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::rc::Rc;
 
-use super::compression::{DecompressError, decompress};
+use super::compression::{DecompressError, decompress, decompress_prefix};
 use super::error::{IngestError, Warning, Warnings};
 use super::recording::{
-    Channel, ChannelTally, ChunkSpan, RawMessage, ReadFilter, Schema, Segment, SegmentIter,
-    map_file,
+    Channel, ChannelTally, ChunkSpan, RawMessage, ReadFilter, ReadTally, Schema, Segment,
+    SegmentIter, map_file,
 };
 
 /// The first line of every ROS 1 bag of format 2.0.
@@ -128,6 +130,25 @@ fn record_at(b: &[u8], pos: usize) -> Result<Option<RawRecord<'_>>, String> {
         data,
         end: d_start + data_len,
     }))
+}
+
+/// The chunk record at `pos` of `b` when the end of the file cuts its data (its header and
+/// data length are whole): the record with the data that remains.
+fn cut_chunk_at(b: &[u8], pos: usize) -> Option<RawRecord<'_>> {
+    let header_len = read_u32(b, pos)? as usize;
+    let h_start = pos.checked_add(4)?;
+    let header = b.get(h_start..h_start.checked_add(header_len)?)?;
+    let d_len_at = h_start + header_len;
+    let data_len = read_u32(b, d_len_at)? as usize;
+    let data = b.get(d_len_at + 4..)?;
+    let fields = parse_fields(header).ok()?;
+    let is_chunk = fields.get(&b"op"[..]).is_some_and(|v| v == &[OP_CHUNK]);
+    (is_chunk && data.len() < data_len).then_some(RawRecord {
+        op: OP_CHUNK,
+        fields,
+        data,
+        end: b.len(),
+    })
 }
 
 impl RawRecord<'_> {
@@ -291,6 +312,21 @@ fn chunk_records<'b>(
         })
 }
 
+/// The records a chunk cut by the end of the file still yields (`r` from [`cut_chunk_at`]):
+/// its data decompressed as far as it goes, at most the size it claims; `None` when its
+/// compression is unknown or it claims no size.
+fn cut_chunk_records<'b>(r: &RawRecord<'b>) -> Option<(Cow<'b, [u8]>, u32)> {
+    let compression = r.str_field("compression").unwrap_or_default();
+    let size = r.u32_field("size").ok()?;
+    if compression == "none" {
+        let n = (size as usize).min(r.data.len());
+        return Some((Cow::Borrowed(&r.data[..n]), size));
+    }
+    decompress_prefix(&compression, r.data, u64::from(size))
+        .ok()
+        .map(|v| (Cow::Owned(v), size))
+}
+
 /// The bag header: where the index section starts (0 when the bag was not closed).
 fn bag_header(path: &Path, b: &[u8]) -> Result<(u64, usize), IngestError> {
     let pos = MAGIC.len();
@@ -418,7 +454,15 @@ fn scan(
             Ok(None) => break,
             Err(reason) => {
                 let e = IngestError::truncated(path, pos as u64, reason);
-                warnings.push(Warning::from_error(&e, "the rest of the file is not read"));
+                match cut_chunk_at(b, pos) {
+                    Some(cut) => {
+                        compressions.push(cut.str_field("compression").unwrap_or_default());
+                        chunks.extend(scan_cut_chunk(path, pos, &cut, &e, &mut conns, warnings));
+                    }
+                    None => {
+                        warnings.push(Warning::from_error(&e, "the rest of the file is not read"))
+                    }
+                }
                 break;
             }
         };
@@ -452,6 +496,46 @@ fn scan(
     Ok((conns, chunks, compressions))
 }
 
+/// Learns connections and counts from the whole records of a chunk that the end of the file
+/// cuts (`cut` from [`cut_chunk_at`], where reading stopped for `truncated`); warns with what
+/// was kept. Its span, if it holds any message.
+fn scan_cut_chunk(
+    path: &Path,
+    pos: usize,
+    cut: &RawRecord<'_>,
+    truncated: &IngestError,
+    conns: &mut Conns,
+    warnings: &mut Warnings,
+) -> Option<ChunkSpan> {
+    let Some((content, size)) = cut_chunk_records(cut) else {
+        warnings.push(Warning::from_error(
+            truncated,
+            "the rest of the file is not read",
+        ));
+        return None;
+    };
+    // Damage inside the prefix is warned about here, whatever `strict` says: the file is cut.
+    let mut inner = Warnings::default();
+    let walked = chunk_census(
+        path,
+        pos as u64,
+        &content,
+        Tail::Cut,
+        conns,
+        false,
+        &mut inner,
+    );
+    let (span, walk) = walked.unwrap_or_default();
+    warnings.push(Warning::cut_chunk(
+        truncated,
+        walk.messages,
+        walk.end,
+        u64::from(size),
+    ));
+    warnings.extend(inner);
+    span
+}
+
 /// Learns connections and counts from one chunk; its span, if it holds any message.
 fn scan_chunk(
     path: &Path,
@@ -468,9 +552,30 @@ fn scan_chunk(
             return Ok(None);
         }
     };
+    let (span, _) = chunk_census(path, offset, &content, Tail::Whole, conns, strict, warnings)?;
+    Ok(span)
+}
+
+/// Connections and message counts of the records in `content` (a chunk at `offset`): the
+/// chunk's span, if it holds any message, and how far the walk went.
+fn chunk_census(
+    path: &Path,
+    offset: u64,
+    content: &[u8],
+    tail: Tail,
+    conns: &mut Conns,
+    strict: bool,
+    warnings: &mut Warnings,
+) -> Result<(Option<ChunkSpan>, Walked), IngestError> {
     let mut span: Option<ChunkSpan> = None;
-    walk_chunk(path, offset, &content, strict, warnings, |rec| {
-        match rec.op {
+    let walked = walk_chunk(
+        path,
+        offset,
+        content,
+        tail,
+        strict,
+        warnings,
+        |rec| match rec.op {
             OP_CONNECTION => {
                 let (conn, ch) = connection_channel(rec)?;
                 conns.channels.entry(conn).or_insert(ch);
@@ -485,9 +590,24 @@ fn scan_chunk(
                 Ok(())
             }
             _ => Ok(()),
-        }
-    })?;
-    Ok(span)
+        },
+    )?;
+    Ok((span, walked))
+}
+
+/// How a chunk's records end: with the content, or cut by the end of the file inside a
+/// record that is not read (and not warned about again).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Tail {
+    Whole,
+    Cut,
+}
+
+/// How far [`walk_chunk`] went: the end of the last whole record, and the message records met.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+struct Walked {
+    end: usize,
+    messages: u64,
 }
 
 /// Calls `each` on every record of a decompressed chunk; damage skips the rest of the chunk
@@ -496,24 +616,29 @@ fn walk_chunk(
     path: &Path,
     offset: u64,
     content: &[u8],
+    tail: Tail,
     strict: bool,
     warnings: &mut Warnings,
     mut each: impl FnMut(&RawRecord<'_>) -> Result<(), String>,
-) -> Result<(), IngestError> {
-    let mut pos = 0;
+) -> Result<Walked, IngestError> {
+    let mut walked = Walked::default();
     loop {
+        let pos = walked.end;
         let r = match record_at(content, pos) {
             Ok(Some(r)) => r,
-            Ok(None) => return Ok(()),
+            Ok(None) => return Ok(walked),
+            Err(_) if tail == Tail::Cut => return Ok(walked),
             Err(reason) => {
                 let e = IngestError::corrupt(
                     path,
                     offset,
                     format!("inside chunk at byte {pos}: {reason}"),
                 );
-                return warnings.skip_or_fail(strict, e, "rest of the chunk skipped");
+                warnings.skip_or_fail(strict, e, "rest of the chunk skipped")?;
+                return Ok(walked);
             }
         };
+        walked.messages += u64::from(r.op == OP_MESSAGE);
         if let Err(reason) = each(&r) {
             let e = IngestError::corrupt(
                 path,
@@ -522,7 +647,7 @@ fn walk_chunk(
             );
             warnings.skip_or_fail(strict, e, "record skipped")?;
         }
-        pos = r.end;
+        walked.end = r.end;
     }
 }
 
@@ -574,6 +699,44 @@ impl Rosbag1Source {
         ))
     }
 
+    /// Reads every record of the bag: each chunk decompressed, each record inside parsed, the
+    /// messages counted per channel. Any damage, a bag that ends early included, is the error.
+    pub(crate) fn read_all(&self) -> Result<ReadTally, IngestError> {
+        let path = self.path.as_path();
+        let b: &[u8] = &self.map;
+        let (_, mut pos) = bag_header(path, b)?;
+        let mut tally = ReadTally::default();
+        let mut no_warnings = Warnings::default();
+        while let Some(r) =
+            record_at(b, pos).map_err(|reason| IngestError::truncated(path, pos as u64, reason))?
+        {
+            if r.op == OP_CHUNK {
+                tally.chunks += 1;
+                let content = chunk_records(path, pos as u64, &r)?;
+                walk_chunk(
+                    path,
+                    pos as u64,
+                    &content,
+                    Tail::Whole,
+                    true,
+                    &mut no_warnings,
+                    |rec| {
+                        if rec.op == OP_MESSAGE {
+                            let conn = rec.u32_field("conn")?;
+                            rec.time_field("time")?;
+                            if let Some(&channel) = self.conn_index.get(&conn) {
+                                *tally.messages.entry(channel).or_default() += 1;
+                            }
+                        }
+                        Ok(())
+                    },
+                )?;
+            }
+            pos = r.end;
+        }
+        Ok(tally)
+    }
+
     /// The segments to merge for `filter`.
     pub(crate) fn segments<'a>(
         &'a self,
@@ -608,27 +771,31 @@ impl Rosbag1Source {
     ) -> Result<SegmentIter<'a>, IngestError> {
         let path = self.path.as_path();
         let empty = || Ok(Box::new(std::iter::empty()) as SegmentIter<'a>);
-        let r = match record_at(&self.map, offset as usize) {
-            Ok(Some(r)) if r.op == OP_CHUNK => r,
+        let pos = usize::try_from(offset).unwrap_or(usize::MAX);
+        let (content, tail) = match record_at(&self.map, pos) {
+            Ok(Some(r)) if r.op == OP_CHUNK => match chunk_records(path, offset, &r) {
+                Ok(c) => (c, Tail::Whole),
+                Err(e) => {
+                    warnings.skip_or_fail(self.strict, e, "chunk skipped")?;
+                    return empty();
+                }
+            },
             Ok(_) => return empty(),
-            Err(e) => {
-                warnings.skip_or_fail(
-                    self.strict,
-                    IngestError::corrupt(path, offset, e),
-                    "chunk skipped",
-                )?;
-                return empty();
-            }
-        };
-        let content = match chunk_records(path, offset, &r) {
-            Ok(c) => c,
-            Err(e) => {
-                warnings.skip_or_fail(self.strict, e, "chunk skipped")?;
-                return empty();
-            }
+            Err(e) => match cut_chunk_at(&self.map, pos).and_then(|r| cut_chunk_records(&r)) {
+                // The open-time scan warned about the cut.
+                Some((c, _)) => (c, Tail::Cut),
+                None => {
+                    warnings.skip_or_fail(
+                        self.strict,
+                        IngestError::corrupt(path, offset, e),
+                        "chunk skipped",
+                    )?;
+                    return empty();
+                }
+            },
         };
         let mut messages = Vec::new();
-        walk_chunk(path, offset, &content, self.strict, warnings, |rec| {
+        walk_chunk(path, offset, &content, tail, self.strict, warnings, |rec| {
             if rec.op != OP_MESSAGE {
                 return Ok(());
             }

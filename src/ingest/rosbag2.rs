@@ -430,6 +430,11 @@ impl Rosbag2Source {
         Ok(bag.finish(storage, compression, message_zstd))
     }
 
+    /// The bag's MCAP storage files, and whether it has sqlite files besides.
+    pub(crate) fn mcap_files(&self) -> (&[McapSource], bool) {
+        (&self.mcap, !self.db3.is_empty())
+    }
+
     /// The segments to merge for `filter`.
     pub(crate) fn segments<'a>(
         &'a self,
