@@ -22,6 +22,7 @@ pub mod ingest;
 pub mod model;
 pub mod output;
 pub mod plan;
+pub mod progress;
 pub mod robot;
 pub mod synth;
 

@@ -12,13 +12,14 @@ use duplo_batch::ingest::{self, IngestError, OpenOptions, report::InspectReport}
 use duplo_batch::model::{Catalog, CatalogError, SpecError, TargetSpec};
 use duplo_batch::output::{self, ExportOptions, OutputError};
 use duplo_batch::plan::{self, GraspMode, PlanConfig, PlanReport, Stability};
+use duplo_batch::progress::Bar;
 use duplo_batch::robot::RobotModel;
 use duplo_batch::synth::SynthError;
 use duplo_batch::synth::campaign::{CampaignConfig, run_campaign};
 use duplo_batch::synth::fault::Fault;
 use duplo_batch::synth::layout::initial_from_yaml;
 use duplo_batch::synth::profile::{CampaignProfile, MotionProfile};
-use duplo_batch::synth::recording::{Progress, RunSummary, synthesize};
+use duplo_batch::synth::recording::{RunSummary, synthesize};
 use duplo_batch::synth::run::{CameraSettings, RunConfig};
 
 #[derive(Parser)]
@@ -394,7 +395,7 @@ fn run(cli: Cli) -> Result<ExitCode, Failure> {
     match cli.command {
         Command::Catalog => cmd_catalog(&catalog),
         Command::Inspect { log, json, strict } => cmd_inspect(&log, json, strict),
-        Command::Export(args) => cmd_export(&args),
+        Command::Export(args) => cmd_export(&args, cli.quiet),
         Command::Plan(args) => cmd_plan(&args, &catalog),
         Command::Structures(args) => cmd_structures(&args, &catalog),
         Command::Synth(args) => cmd_synth(&args, &catalog, cli.quiet),
@@ -453,7 +454,7 @@ fn cmd_inspect(log: &std::path::Path, json: bool, strict: bool) -> Result<ExitCo
     Ok(ExitCode::SUCCESS)
 }
 
-fn cmd_export(args: &ExportArgs) -> Result<ExitCode, Failure> {
+fn cmd_export(args: &ExportArgs, quiet: bool) -> Result<ExitCode, Failure> {
     let recording = ingest::open(
         &args.log,
         &OpenOptions {
@@ -466,7 +467,8 @@ fn cmd_export(args: &ExportArgs) -> Result<ExitCode, Failure> {
         end_ns: args.end,
         ..ExportOptions::default()
     };
-    let report = output::export(&recording, &args.output, &options)?;
+    let bar = Bar::new(quiet, "messages");
+    let report = output::export_with_progress(&recording, &args.output, &options, &bar)?;
     for warning in &report.warnings {
         eprintln!("warning: {warning}");
     }
@@ -702,39 +704,6 @@ fn cmd_structures(args: &StructuresArgs, catalog: &Catalog) -> Result<ExitCode, 
     Ok(ExitCode::SUCCESS)
 }
 
-/// A progress bar on stderr: hidden under `--quiet` and when stderr is not a terminal.
-struct Bar(indicatif::ProgressBar);
-
-impl Bar {
-    fn new(quiet: bool) -> Bar {
-        let bar = if quiet {
-            indicatif::ProgressBar::hidden()
-        } else {
-            indicatif::ProgressBar::with_draw_target(None, indicatif::ProgressDrawTarget::stderr())
-        };
-        Bar(bar)
-    }
-}
-
-impl Progress for Bar {
-    fn start(&self, total: u64, what: &str) {
-        self.0.reset();
-        self.0.set_length(total);
-        self.0.set_message(what.to_string());
-        if let Ok(style) = indicatif::ProgressStyle::with_template(
-            "{msg:>12} [{bar:40}] {pos}/{len} frames ({per_sec}, eta {eta})",
-        ) {
-            self.0.set_style(style.progress_chars("=> "));
-        }
-    }
-    fn advance(&self, n: u64) {
-        self.0.inc(n);
-    }
-    fn finish(&self) {
-        self.0.finish_and_clear();
-    }
-}
-
 fn synth_config(args: &SynthArgs, catalog: &Catalog) -> Result<RunConfig, Failure> {
     let (spec, text, name) = match &args.spec {
         Some(path) => {
@@ -823,7 +792,7 @@ fn cmd_synth(args: &SynthArgs, catalog: &Catalog, quiet: bool) -> Result<ExitCod
             .with_context(|| format!("{}: cannot create", dir.display()))?;
     }
     let started = std::time::Instant::now();
-    let summary = synthesize(&config, catalog, &output, &Bar::new(quiet))?;
+    let summary = synthesize(&config, catalog, &output, &Bar::new(quiet, "frames"))?;
     let wall_s = started.elapsed().as_secs_f64();
     sayln!("{} ({:.1} s to write)", summary_line(&summary), wall_s);
     // Read it back: what any consumer of the recording sees.
@@ -847,7 +816,7 @@ fn cmd_synth_campaign(
     };
     std::fs::create_dir_all(&config.output)
         .with_context(|| format!("{}: cannot create", config.output.display()))?;
-    let bar = Bar::new(quiet);
+    let bar = Bar::new(quiet, "frames");
     let announce = |k: usize, n: usize, name: &str| {
         if !quiet {
             eprintln!("run {}/{n}: {name}", k + 1);

@@ -1076,3 +1076,60 @@ fn every_mutation_the_decoder_accepts_fits_the_columns_of_its_type() {
         "{accepted} accepted, {rejected} rejected"
     );
 }
+
+// ---- a time range outside the recording ----
+
+#[test]
+fn a_range_outside_the_recording_warns_with_its_range_and_spots_seconds() {
+    let dir = tempfile::tempdir().unwrap();
+    let log = image_mcap(dir.path(), 60);
+    let (first, last) = (1_700_000_000_000_000_000i64, 1_700_000_001_947_000_000i64);
+    // Through the library: a start before the first message, an end inside.
+    let options = ExportOptions {
+        start_ns: Some(first - 5),
+        end_ns: Some(last - 1),
+        ..ExportOptions::default()
+    };
+    let report = export_to(&log, &dir.path().join("lib"), &options);
+    assert_eq!(
+        report.warnings,
+        [format!(
+            "{}: export start {} ns lies outside the recording, which spans {first} to {last} ns",
+            log.display(),
+            first - 5
+        )]
+    );
+    assert_eq!(report.topics[0].rows, 59);
+    // Through the command line, in seconds: both ends named, with what they would be in ns;
+    // stderr is no terminal, so no progress bar is drawn between the warnings.
+    let out_dir = dir.path().join("cli");
+    let out = run(&[
+        "export",
+        log.to_str().unwrap(),
+        "-o",
+        out_dir.to_str().unwrap(),
+        "--start",
+        "1700000000",
+        "--end",
+        "1700000002",
+    ]);
+    assert_eq!(out.status.code(), Some(0), "{:?}", stderr_lines(&out));
+    let seconds = |which: &str, s: i64| {
+        format!(
+            "warning: {}: export {which} {s} ns lies outside the recording, which spans {first} to {last} ns; {s} looks like seconds, not nanoseconds ({s} s is {s}000000000 ns)",
+            log.display()
+        )
+    };
+    assert_eq!(
+        stderr_lines(&out),
+        [
+            seconds("start", 1_700_000_000),
+            seconds("end", 1_700_000_002)
+        ]
+    );
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        stdout.contains("/camera/color/image_raw: 0 rows"),
+        "{stdout}"
+    );
+}

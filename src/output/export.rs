@@ -7,6 +7,9 @@
 //! by another topic, a message type with a field called like an export column, and a topic none
 //! of whose messages decode. A message that fails to decode is counted in its topic's
 //! [`TopicExport::failed`] and warned about once per topic (the first one, with its log time).
+//! A time range reaching outside the recording is warned about with the recording's range (and
+//! a value that looks like seconds is named as such). [`export_with_progress`] reports the
+//! messages read to a [`Progress`].
 
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
@@ -19,6 +22,13 @@ use super::schema::{TableMeta, message_fields, table_schema};
 use super::writer::{BatchLimits, MAX_MESSAGE_BYTES, TopicWriter, WriterStats};
 use crate::ingest::decode::{ChannelSchema, Decoder, Registry};
 use crate::ingest::{Channel, MessageRef, ReadFilter, Recording};
+use crate::progress::{NoProgress, Progress};
+
+/// Messages read between two progress reports.
+const PROGRESS_STEP: u64 = 64;
+/// Below this, a time "in ns" since the Unix epoch is more likely seconds (1e12 ns is 16 min
+/// after 1970-01-01; 1e12 s is 31 700 years).
+const SECONDS_LIKE_BELOW: i64 = 1_000_000_000_000;
 
 /// What to export.
 #[derive(Debug, Clone, Default, PartialEq, Eq)]
@@ -110,6 +120,7 @@ struct Export<'a> {
     /// Per channel index.
     sinks: Vec<Option<Sink>>,
     warnings: Vec<String>,
+    progress: &'a dyn Progress,
 }
 
 /// Exports `recording` to one Parquet file per topic in `out_dir` (created if missing).
@@ -117,6 +128,16 @@ pub fn export(
     recording: &Recording,
     out_dir: &Path,
     options: &ExportOptions,
+) -> Result<ExportReport, OutputError> {
+    export_with_progress(recording, out_dir, options, &NoProgress)
+}
+
+/// [`export`], telling `progress` how many of the selected channels' messages were read.
+pub fn export_with_progress(
+    recording: &Recording,
+    out_dir: &Path,
+    options: &ExportOptions,
+    progress: &dyn Progress,
 ) -> Result<ExportReport, OutputError> {
     check_topics(recording, &options.topics)?;
     check_range(recording, options)?;
@@ -137,7 +158,9 @@ pub fn export(
             .as_slice()
             .iter()
             .map(|w| w.to_string())
+            .chain(range_warnings(recording, options))
             .collect(),
+        progress,
     };
     export.plan()?;
     export.read()?;
@@ -169,6 +192,33 @@ fn check_range(recording: &Recording, options: &ExportOptions) -> Result<(), Out
         }),
         _ => Ok(()),
     }
+}
+
+/// A warning for each end of the time range that lies outside the recording's first to last
+/// log time, with that range; a value that looks like seconds (below 1e12 while the recording
+/// is dated after 1e12 ns) is named as such.
+fn range_warnings(recording: &Recording, options: &ExportOptions) -> Vec<String> {
+    let (Some(first), Some(last)) = (recording.start_ns(), recording.end_ns()) else {
+        return Vec::new();
+    };
+    [("start", options.start_ns), ("end", options.end_ns)]
+        .into_iter()
+        .filter_map(|(which, value)| Some((which, value?)))
+        .filter(|&(_, value)| value < first || value > last)
+        .map(|(which, value)| {
+            let mut line = format!(
+                "{}: export {which} {value} ns lies outside the recording, which spans {first} to {last} ns",
+                recording.path().display()
+            );
+            if value.abs() < SECONDS_LIKE_BELOW && first >= SECONDS_LIKE_BELOW {
+                line.push_str(&format!(
+                    "; {value} looks like seconds, not nanoseconds ({value} s is {} ns)",
+                    i128::from(value) * 1_000_000_000
+                ));
+            }
+            line
+        })
+        .collect()
 }
 
 fn channel_schema(ch: &Channel) -> ChannelSchema<'_> {
@@ -356,15 +406,35 @@ impl Export<'_> {
             return Ok(());
         }
         let recording = self.recording;
+        let total = self.selected_messages();
+        self.progress.start(total, "export");
         let mut messages = recording.messages(&self.filter());
+        let mut read = 0u64;
         // Lent messages: no payload copy (images are most of a recording's bytes).
         while let Some(message) = messages.next_ref() {
             self.take(message?)?;
+            read += 1;
+            if read.is_multiple_of(PROGRESS_STEP) {
+                self.progress.advance(PROGRESS_STEP);
+            }
         }
+        self.progress.advance(read % PROGRESS_STEP);
+        self.progress.finish();
         let warnings = messages.into_warnings();
         self.warnings
             .extend(warnings.as_slice().iter().map(|w| w.to_string()));
         Ok(())
+    }
+
+    /// Messages on the channels that have a table (all of them: the time range is not known
+    /// before reading), the length of the progress bar.
+    fn selected_messages(&self) -> u64 {
+        let channels = self.recording.channels().iter();
+        channels
+            .zip(&self.sinks)
+            .filter(|(_, sink)| sink.is_some())
+            .map(|(ch, _)| ch.message_count)
+            .sum()
     }
 
     fn take(&mut self, message: MessageRef<'_>) -> Result<(), OutputError> {

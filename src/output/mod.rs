@@ -43,6 +43,8 @@ pub mod writer;
 
 pub use builder::MessageColumns;
 pub use error::OutputError;
-pub use export::{ExportOptions, ExportReport, TopicExport, export, file_name};
+pub use export::{
+    ExportOptions, ExportReport, TopicExport, export, export_with_progress, file_name,
+};
 pub use run_id::run_id;
 pub use writer::{BatchLimits, TopicWriter, WriterStats};

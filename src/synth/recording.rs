@@ -60,16 +60,8 @@ const GLARE_RADIUS_M: f64 = 0.016;
 /// Camera tilt from the vertical, towards +x (the side away from the robot).
 const CAMERA_TILT_RAD: f64 = 0.45;
 
-/// Told how far a long job is.
-pub trait Progress: Sync {
-    fn start(&self, _total: u64, _what: &str) {}
-    fn advance(&self, _n: u64) {}
-    fn finish(&self) {}
-}
-
-/// No progress shown.
-pub struct NoProgress;
-impl Progress for NoProgress {}
+/// Progress of the frames written (the trait lives in [`crate::progress`]).
+pub use crate::progress::{NoProgress, Progress};
 
 /// What a written run was.
 #[derive(Debug, Clone, PartialEq)]
