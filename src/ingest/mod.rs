@@ -11,7 +11,9 @@
 //! time and merged by [`Messages`], so memory follows the chunk size, not the recording's
 //! length. Damage is never a panic: it is an [`IngestError`] naming file and place, or a
 //! [`Warning`] when the rest could still be read (a truncated file keeps every complete message
-//! before the damage). `OpenOptions::strict` turns skipped chunks into errors.
+//! before the damage, those inside a chunk that the end of the file cuts included).
+//! `OpenOptions::strict` turns skipped chunks into errors; [`Recording::verify`] reads every
+//! chunk to check what opening reported (`inspect --strict`).
 //!
 //! ```no_run
 //! use duplo_batch::ingest::{self, OpenOptions, ReadFilter};
