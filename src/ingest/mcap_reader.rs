@@ -408,13 +408,13 @@ impl<'a> RecordStream<'a> {
             return Ok(None);
         };
         let next = next_range(&chunk.content, chunk.pos);
-        if chunk.cut.is_some() && !matches!(next, Ok(Some(_))) {
+        if !matches!(next, Ok(Some(_)))
+            && let Some(tally) = chunk.cut.take()
+        {
             // A cut chunk ends where its last whole record ends.
-            if let Some(mut chunk) = self.chunk.take()
-                && let Some(tally) = chunk.cut.take()
-            {
-                self.close_cut_chunk(chunk.offset, chunk.pos, tally);
-            }
+            let (offset, kept) = (chunk.offset, chunk.pos);
+            self.chunk = None;
+            self.close_cut_chunk(offset, kept, tally);
             return Ok(None);
         }
         match next {
