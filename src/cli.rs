@@ -75,8 +75,9 @@ pub struct InspectArgs {
     /// Print the report as JSON (the contract in README.md, `inspect`).
     #[arg(long)]
     pub json: bool,
-    /// Verify every chunk (CRC and decompression) and the index counts; any damage is an
-    /// error (exit 2) instead of a warning.
+    /// Read the whole recording to verify the report: every chunk decompressed and
+    /// CRC-checked, every channel's count checked against the index; any damage, a file cut
+    /// short included, fails (exit 2).
     #[arg(long)]
     pub strict: bool,
 }

@@ -25,6 +25,7 @@ pub mod model;
 pub mod msg;
 pub mod output;
 pub mod plan;
+pub mod progress;
 pub mod robot;
 pub mod synth;
 

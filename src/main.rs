@@ -17,10 +17,11 @@ use duplo_batch::model::{Catalog, TargetSpec, read_catalog, read_spec};
 use duplo_batch::output::atomic::write_atomically;
 use duplo_batch::output::{self, ExportOptions};
 use duplo_batch::plan::{self, Status, folder::plan_folder};
+use duplo_batch::progress::Bar;
 use duplo_batch::synth::campaign::{CampaignConfig, run_campaign};
 use duplo_batch::synth::fault::Fault;
 use duplo_batch::synth::layout::initial_from_yaml;
-use duplo_batch::synth::recording::{Progress, RunSummary, synthesize};
+use duplo_batch::synth::recording::{RunSummary, synthesize};
 use duplo_batch::synth::run::RunConfig;
 
 /// Write to stdout; a reader that went away (`| head`) ends the program quietly, as `cat` does.
@@ -92,6 +93,9 @@ fn cmd_inspect(args: &InspectArgs) -> Result<ExitCode, Failure> {
             strict: args.strict,
         },
     )?;
+    if args.strict {
+        recording.verify()?;
+    }
     let report = InspectReport::of(&recording);
     for warning in &report.warnings {
         eprintln!("warning: {warning}");
@@ -117,7 +121,8 @@ fn cmd_export(args: &ExportArgs) -> Result<ExitCode, Failure> {
         end_ns: args.end,
         ..ExportOptions::default()
     };
-    let report = output::export(&recording, &args.output, &options)?;
+    let bar = Bar::new(args.quiet.quiet, "messages");
+    let report = output::export_with_progress(&recording, &args.output, &options, &bar)?;
     for warning in &report.warnings {
         eprintln!("warning: {warning}");
     }
@@ -235,39 +240,6 @@ fn cmd_structures(args: &StructuresArgs) -> Result<ExitCode, Failure> {
     Ok(ExitCode::SUCCESS)
 }
 
-/// A progress bar on stderr: hidden under `--quiet` and when stderr is not a terminal.
-struct Bar(indicatif::ProgressBar);
-
-impl Bar {
-    fn new(quiet: bool) -> Bar {
-        let bar = if quiet {
-            indicatif::ProgressBar::hidden()
-        } else {
-            indicatif::ProgressBar::with_draw_target(None, indicatif::ProgressDrawTarget::stderr())
-        };
-        Bar(bar)
-    }
-}
-
-impl Progress for Bar {
-    fn start(&self, total: u64, what: &str) {
-        self.0.reset();
-        self.0.set_length(total);
-        self.0.set_message(what.to_string());
-        if let Ok(style) = indicatif::ProgressStyle::with_template(
-            "{msg:>12} [{bar:40}] {pos}/{len} frames ({per_sec}, eta {eta})",
-        ) {
-            self.0.set_style(style.progress_chars("=> "));
-        }
-    }
-    fn advance(&self, n: u64) {
-        self.0.inc(n);
-    }
-    fn finish(&self) {
-        self.0.finish_and_clear();
-    }
-}
-
 fn synth_config(args: &SynthArgs, catalog: &Catalog) -> Result<RunConfig, Failure> {
     let (spec, text, name) = match &args.spec {
         Some(path) => {
@@ -348,7 +320,7 @@ fn cmd_synth(args: &SynthArgs) -> Result<ExitCode, Failure> {
             .with_context(|| format!("{}: cannot create", dir.display()))?;
     }
     let started = std::time::Instant::now();
-    let summary = synthesize(&config, catalog, &output, &Bar::new(quiet))?;
+    let summary = synthesize(&config, catalog, &output, &Bar::new(quiet, "frames"))?;
     let wall_s = started.elapsed().as_secs_f64();
     sayln!("{} ({:.1} s to write)", summary_line(&summary), wall_s);
     // Read it back: what any consumer of the recording sees.
@@ -373,7 +345,7 @@ fn cmd_synth_campaign(args: &CampaignArgs) -> Result<ExitCode, Failure> {
     };
     std::fs::create_dir_all(&config.output)
         .with_context(|| format!("{}: cannot create", config.output.display()))?;
-    let bar = Bar::new(quiet);
+    let bar = Bar::new(quiet, "frames");
     let announce = |k: usize, n: usize, name: &str| {
         if !quiet {
             eprintln!("run {}/{n}: {name}", k + 1);
