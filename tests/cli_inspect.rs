@@ -1,15 +1,12 @@
 //! `duplo-batch inspect` run as the real binary on recordings from `../shared/external/`.
 
+mod common;
+use common::{external, stderr};
+
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 use serde_json::Value;
-
-fn external(rel: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../shared/external")
-        .join(rel)
-}
 
 fn inspect(args: &[&str], log: &Path) -> Output {
     Command::new(env!("CARGO_BIN_EXE_duplo-batch"))
@@ -209,10 +206,6 @@ fn write(dir: &tempfile::TempDir, name: &str, bytes: &[u8]) -> PathBuf {
     let path = dir.path().join(name);
     std::fs::write(&path, bytes).unwrap();
     path
-}
-
-fn stderr(out: &Output) -> String {
-    String::from_utf8_lossy(&out.stderr).into_owned()
 }
 
 #[test]

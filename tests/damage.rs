@@ -2,9 +2,12 @@
 //! with `strict`, an error) naming the file and the byte offset, never a panic, and every
 //! message before the damage is still read.
 
+mod common;
+use common::external;
+
 use std::collections::BTreeMap;
 use std::io::Cursor;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use duplo_batch::ingest::mcap_reader::RecordStream;
 use duplo_batch::ingest::{self, IngestError, OpenOptions, RawMessage, ReadFilter, Recording};
@@ -396,12 +399,6 @@ fn every_single_byte_damage_is_survived() {
             assert!(rec.messages(&ReadFilter::all()).all(|m| m.is_ok()));
         }
     }
-}
-
-fn external(rel: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../shared/external")
-        .join(rel)
 }
 
 #[test]

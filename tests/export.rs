@@ -8,6 +8,9 @@
 //! from `scripts/test`): without the peer it fails, it does not skip. Memory: a recording of
 //! many images is written in batches no larger than the limits asked for.
 
+mod common;
+use common::{external, hex, run};
+
 use std::collections::{BTreeMap, HashMap};
 use std::fs::File;
 use std::io::Cursor;
@@ -22,12 +25,6 @@ use duplo_batch::output::{BatchLimits, ExportOptions, ExportReport, export};
 use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
 use serde_json::Value as J;
 use sha2::{Digest, Sha256};
-
-fn external(rel: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../shared/external")
-        .join(rel)
-}
 
 /// A Parquet table read back whole.
 struct Table {
@@ -189,10 +186,6 @@ fn compare(array: &dyn Array, row: usize, theirs: &J, path: &str, errs: &mut Vec
             }
         }
     }
-}
-
-fn hex(bytes: &[u8]) -> String {
-    bytes.iter().map(|b| format!("{b:02x}")).collect()
 }
 
 /// Checks every message that `SUMMARY.rosbags.json` decoded for the bag at `bag_path` (as the
@@ -686,13 +679,6 @@ fn mixed_mcap(dir: &Path) -> PathBuf {
     w.finish().unwrap();
     std::fs::write(&path, w.into_inner().into_inner()).unwrap();
     path
-}
-
-fn run(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_duplo-batch"))
-        .args(args)
-        .output()
-        .expect("binary runs")
 }
 
 fn stderr_lines(out: &Output) -> Vec<String> {

@@ -9,20 +9,15 @@
 //! file still holds. The messages read must be exactly those whose records end within that.
 
 mod common;
+use common::external;
 
 use std::collections::BTreeMap;
 use std::io::{Cursor, Read, Write};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::Command;
 
 use duplo_batch::ingest::{self, OpenOptions, ReadFilter, Recording};
 use mcap::{Compression, WriteOptions};
-
-fn external(rel: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../shared/external")
-        .join(rel)
-}
 
 const NAV2: &str = "evo-tf-bags/test/data/nav2_turtlebot.mcap";
 const EXAMPLE_BAG: &str = "rosbagjs-fixtures/fixtures/example.bag";
