@@ -1,11 +1,12 @@
 //! `duplo_batch`: offline batch processing of recorded LEGO Duplo robotic-assembly runs.
 //!
-//! Stages (see `../shared/DESIGN.md`): [`model`] holds the domain types every stage shares;
+//! Stages (see `docs/architecture.md`): [`model`] holds the domain types every stage shares;
 //! [`plan`] turns a target structure into a physically executable assembly order by
-//! Assembly-by-Disassembly; [`ingest`] reads recordings (MCAP, ROS 2 and ROS 1 bags) and
-//! decodes their messages; [`robot`] holds the arms' kinematics and the grippers; [`output`]
+//! Assembly-by-Disassembly; [`msg`] is the ROS message vocabulary (decode and encode);
+//! [`ingest`] reads recordings (MCAP, ROS 2 and ROS 1 bags); [`robot`] holds the arms' kinematics and the grippers; [`output`]
 //! writes Arrow/Parquet tables (`export`: one per topic of a recording); [`synth`] makes
-//! simulated runs with ground truth (plan, motion, faults, RGB-D rendering) as MCAP files.
+//! simulated runs with ground truth (plan, motion, faults, RGB-D rendering) as MCAP files;
+//! [`error`] chooses every command's exit code and message; [`cli`] is the command grammar.
 //!
 //! ```
 //! use duplo_batch::model::{Catalog, TargetSpec};

@@ -1,5 +1,5 @@
 //! From a simulated run to its MCAP recording: the workspace and camera the renderer draws,
-//! one scene per camera frame, and every topic of DESIGN.md written in log-time order —
+//! one scene per camera frame, and every topic of `model::names` written in log-time order —
 //! colour and aligned depth with their camera info, joint states, `/tf` (base → tool0 at the
 //! joint-state rate), `/tf_static`, `/assembly/event`, and the truth on `/gt/bricks` and
 //! `/gt/fault` — with the `target.yaml` attachment and the `duplo` metadata record.

@@ -6,7 +6,7 @@
 //! no rendering; it only describes, plus [`Workspace::example`] and [`FrameScene::example`], a
 //! realistic layout for tests, benchmarks and docs (the simulation places its own).
 //!
-//! Conventions (see DESIGN.md): SI units; a brick pose is its body centre (centre of the box
+//! Conventions (see `docs/architecture.md`): SI units; a brick pose is its body centre (centre of the box
 //! without studs, z up through the studs, x along its first stud count); stud pitch 16 mm.
 
 use std::f64::consts::PI;
