@@ -19,7 +19,7 @@ for case in "60s --time-limit 59.5" "full"; do
   for _ in $(seq "$runs"); do
     start=$(date +%s.%N)
     # shellcheck disable=SC2086
-    line=$("$bin" --quiet synth $extra -o "$out/$name.mcap" | head -1)
+    line=$("$bin" synth --quiet $extra -o "$out/$name.mcap" | head -1)
     end=$(date +%s.%N)
     times+=("$(echo "$end - $start" | bc)")
   done

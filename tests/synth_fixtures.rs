@@ -75,8 +75,8 @@ fn every_fixture_is_what_synth_writes_today() {
         let out = dir.path().join(format!("{name}.mcap"));
         let status = Command::new(env!("CARGO_BIN_EXE_duplo-batch"))
             .current_dir(root())
-            .arg("--quiet")
             .arg("synth")
+            .arg("--quiet")
             .args(args)
             .args(COMMON_ARGS)
             .arg("-o")
