@@ -190,9 +190,18 @@ fn unreachable_and_non_finite_poses_are_rejected() {
     let far = Isometry3::from_parts(Translation3::new(1.4, 0.3, 0.2), down);
     let ur5 = Ur5::default();
     assert!(ur5::ik_all(&far).is_empty());
+    let err = ur5.ik(&far, &[0.0; 6]).unwrap_err();
     assert_eq!(
-        ur5.ik(&far, &[0.0; 6]),
-        Err(RobotError::Unreachable { robot: "ur5" })
+        err,
+        RobotError::Unreachable {
+            robot: "ur5",
+            distance_m: 1.4f64.hypot(0.3),
+            reach_m: 0.85
+        }
+    );
+    assert_eq!(
+        err.to_string(),
+        "ur5: no inverse-kinematics solution 1.432 m from the base axis (reach 0.850 m)"
     );
     let panda = Panda::default();
     assert!(matches!(

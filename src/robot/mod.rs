@@ -81,17 +81,29 @@ pub enum RobotError {
     JointStateLength { names: usize, positions: usize },
     #[error("pose is not finite")]
     NonFinitePose,
-    #[error("{robot}: no inverse-kinematics solution (pose unreachable or singular)")]
-    Unreachable { robot: &'static str },
+    /// No joint configuration reaches the pose (out of reach, or singular); `distance_m` is the
+    /// pose's distance from the base z axis, `reach_m` the arm's [`Robot::reach_m`].
+    #[error(
+        "{robot}: no inverse-kinematics solution {distance_m:.3} m from the base axis \
+         (reach {reach_m:.3} m)"
+    )]
+    Unreachable {
+        robot: &'static str,
+        distance_m: f64,
+        reach_m: f64,
+    },
     #[error(
         "{robot}: inverse kinematics did not converge in {iterations} iterations \
-         (residual {position_error_m:.3e} m, {orientation_error_rad:.3e} rad)"
+         (residual {position_error_m:.3e} m, {orientation_error_rad:.3e} rad) \
+         {distance_m:.3} m from the base axis (reach {reach_m:.3} m)"
     )]
     IkNotConverged {
         robot: &'static str,
         iterations: usize,
         position_error_m: f64,
         orientation_error_rad: f64,
+        distance_m: f64,
+        reach_m: f64,
     },
     #[error("{gripper}: opening {opening_m} m outside [0, {max_opening_m}] m")]
     OpeningOutOfRange {
@@ -119,12 +131,13 @@ pub enum RobotError {
     TrajectorySeam { gap_rad: f64 },
     #[error("invalid motion parameter {name} = {value}")]
     InvalidMotionParameter { name: &'static str, value: f64 },
-    #[error("trajectory sample {sample} (t = {time_s:.4} s): {source}")]
+    /// IK failed at one sample of a Cartesian path. The cause is part of the message (not a
+    /// `source`), so that a printed error chain says it once.
+    #[error("trajectory sample {sample} (t = {time_s:.4} s): {cause}")]
     TrajectoryIk {
         sample: usize,
         time_s: f64,
-        #[source]
-        source: Box<RobotError>,
+        cause: Box<RobotError>,
     },
     #[error(
         "trajectory sample {sample} (t = {time_s:.4} s): joint {joint} jumps {step_rad:.4} rad \
@@ -173,6 +186,8 @@ pub trait Robot {
     fn home_rad(&self) -> &'static [f64];
     /// Rate of the recorded `/joint_states` (Hz).
     fn joint_state_rate_hz(&self) -> f64;
+    /// The maker's published reach (m): how far from the base axis the arm gets, stretched out.
+    fn reach_m(&self) -> f64;
     /// Forward kinematics: joint values → `base_from_tcp`. The TCP is `tool0` for the UR5 (unless
     /// a tool offset is set) and the point between the Franka Hand's fingertips for the Panda.
     fn fk(&self, q_rad: &[f64]) -> Result<Isometry3<f64>, RobotError>;
@@ -283,6 +298,14 @@ pub(crate) fn pose_error_twist(target: &Isometry3<f64>, current: &Isometry3<f64>
     let dp = target.translation.vector - current.translation.vector;
     let dr = (target.rotation * current.rotation.inverse()).scaled_axis();
     Vector6::new(dp.x, dp.y, dp.z, dr.x, dr.y, dr.z)
+}
+
+/// Distance of a pose's origin from the base z axis (m).
+pub fn axis_distance_m(base_from_pose: &Isometry3<f64>) -> f64 {
+    base_from_pose
+        .translation
+        .x
+        .hypot(base_from_pose.translation.y)
 }
 
 /// True when every translation and rotation component is finite.

@@ -35,7 +35,8 @@ use nalgebra::{Isometry3, Matrix6, SMatrix, Translation3, UnitQuaternion, Vector
 
 use super::dh::{DhRow, modified_dh};
 use super::{
-    JointLimit, Robot, RobotError, check_joints, pose_distance, pose_error_twist, pose_is_finite,
+    JointLimit, Robot, RobotError, axis_distance_m, check_joints, pose_distance, pose_error_twist,
+    pose_is_finite,
 };
 
 /// Flange distance from frame 7 (m).
@@ -44,6 +45,9 @@ pub const PANDA_FLANGE_D_M: f64 = 0.107;
 pub const PANDA_HAND_TCP_D_M: f64 = 0.1034;
 /// The Panda joint-state rate (Hz) of the recordings (`franka_state_controller` in simulation).
 pub const PANDA_JOINT_STATE_RATE_HZ: f64 = 250.0;
+
+/// The Panda's published maximum reach (m): 855 mm (Franka Emika Panda datasheet).
+pub const PANDA_REACH_M: f64 = 0.855;
 
 /// Standard ROS joint names (`franka_description`).
 pub const PANDA_JOINT_NAMES: [&str; 7] = [
@@ -321,6 +325,8 @@ impl Panda {
             iterations,
             position_error_m,
             orientation_error_rad,
+            distance_m: axis_distance_m(base_from_tcp),
+            reach_m: PANDA_REACH_M,
         })
     }
 }
@@ -344,6 +350,10 @@ impl Robot for Panda {
 
     fn joint_state_rate_hz(&self) -> f64 {
         PANDA_JOINT_STATE_RATE_HZ
+    }
+
+    fn reach_m(&self) -> f64 {
+        PANDA_REACH_M
     }
 
     fn fk(&self, q_rad: &[f64]) -> Result<Isometry3<f64>, RobotError> {

@@ -272,10 +272,10 @@ pub fn cartesian_path(
             let previous = &samples[index - 1].q_rad;
             let q = robot
                 .ik(&pose, previous)
-                .map_err(|source| RobotError::TrajectoryIk {
+                .map_err(|cause| RobotError::TrajectoryIk {
                     sample: index,
                     time_s,
-                    source: Box::new(source),
+                    cause: Box::new(cause),
                 })?;
             if let Some((joint, step_rad)) = largest_jump(previous, &q, max_step_rad) {
                 return Err(RobotError::JointJump {
@@ -566,9 +566,12 @@ mod tests {
             ..LinearMotionConfig::default()
         };
         match linear_motion(&robot, &q, &far, &config) {
-            Err(RobotError::TrajectoryIk { sample, source, .. }) => {
+            Err(RobotError::TrajectoryIk { sample, cause, .. }) => {
                 assert!(sample > 1);
-                assert_eq!(*source, RobotError::Unreachable { robot: "ur5" });
+                assert!(
+                    matches!(*cause, RobotError::Unreachable { robot: "ur5", .. }),
+                    "{cause}"
+                );
             }
             other => panic!("expected TrajectoryIk, got {other:?}"),
         }

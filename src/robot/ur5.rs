@@ -26,13 +26,14 @@
 //! singularity (sin θ5 = 0) θ6 and θ2+θ3+θ4 are coupled: every solution of the family reaches
 //! the pose, and the solver takes θ6 from a hint (0, or the seed's θ6 in [`ik_nearest`]).
 
-use std::f64::consts::{FRAC_PI_2, TAU};
+use std::f64::consts::{FRAC_PI_2, PI, TAU};
 
 use nalgebra::Isometry3;
 
 use super::dh::{DhRow, standard_dh};
 use super::{
-    JointLimit, Robot, RobotError, check_joints, pose_distance, pose_is_finite, wrap_to_pi,
+    JointLimit, Robot, RobotError, axis_distance_m, check_joints, pose_distance, pose_is_finite,
+    wrap_to_pi,
 };
 
 pub const UR5_D1_M: f64 = 0.089159;
@@ -45,6 +46,9 @@ pub const UR5_D6_M: f64 = 0.0823;
 /// The UR5 joint-state rate (Hz): the CB3 controller's 125 Hz real-time loop.
 pub const UR5_JOINT_STATE_RATE_HZ: f64 = 125.0;
 
+/// The UR5's published reach (m): 850 mm from the base axis (CB3 technical specifications).
+pub const UR5_REACH_M: f64 = 0.85;
+
 /// Standard ROS joint names (`ur_description`).
 pub const UR5_JOINT_NAMES: [&str; 6] = [
     "shoulder_pan_joint",
@@ -55,8 +59,17 @@ pub const UR5_JOINT_NAMES: [&str; 6] = [
     "wrist_3_joint",
 ];
 
-/// ±360° on every joint (UR5 CB3 user manual, technical specifications).
-pub const UR5_JOINT_LIMITS_RAD: [JointLimit; 6] = [JointLimit::new(-TAU, TAU); 6];
+/// ±360° on every joint (UR5 CB3 user manual, technical specifications) but the elbow, ±180°
+/// as `ur_description` limits it: past ±π the forearm would have to pass through the upper arm
+/// (the shoulder lift joint is in the way), so the elbow never changes branch by folding.
+pub const UR5_JOINT_LIMITS_RAD: [JointLimit; 6] = [
+    JointLimit::new(-TAU, TAU),
+    JointLimit::new(-TAU, TAU),
+    JointLimit::new(-PI, PI),
+    JointLimit::new(-TAU, TAU),
+    JointLimit::new(-TAU, TAU),
+    JointLimit::new(-TAU, TAU),
+];
 
 /// Elbow up, wrist down: tool0 at (−0.4869, −0.10915, 0.431859) m in `base`,
 /// pointing down (in `ur_description`'s `base_link`, turned by π about z, that is +x).
@@ -267,17 +280,31 @@ pub fn ik_nearest(base_from_tool0: &Isometry3<f64>, seed_rad: &Ur5Joints) -> Opt
     nearest_solution(&solutions, seed_rad)
 }
 
+/// Lowest height (m, `base` z) of the elbow, the wrists and tool0 in `joints`.
+pub fn lowest_link_z_m(q_rad: &Ur5Joints) -> f64 {
+    fk_base_from_frames(q_rad)[2..]
+        .iter()
+        .map(|f| f.translation.z)
+        .fold(f64::INFINITY, f64::min)
+}
+
 /// The UR5 with an optional fixed tool offset `tool0_from_tcp` (identity by default: the TCP is
-/// `tool0`).
+/// `tool0`) and an optional floor for its links.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Ur5 {
     pub tool0_from_tcp: Isometry3<f64>,
+    /// Where set, IK only takes solutions whose elbow, wrists and tool0 stay at or above this
+    /// height in `base` (the table the base stands on, plus the links' clearance): of a pose's
+    /// up to 8 solutions, those reaching down past the shoulder (the elbow under the table)
+    /// are dropped, however near the seed.
+    pub min_link_z_m: Option<f64>,
 }
 
 impl Default for Ur5 {
     fn default() -> Self {
         Ur5 {
             tool0_from_tcp: Isometry3::identity(),
+            min_link_z_m: None,
         }
     }
 }
@@ -285,7 +312,31 @@ impl Default for Ur5 {
 impl Ur5 {
     /// The UR5 with a tool whose TCP is `tool0_from_tcp`.
     pub fn with_tcp(tool0_from_tcp: Isometry3<f64>) -> Self {
-        Ur5 { tool0_from_tcp }
+        Ur5 {
+            tool0_from_tcp,
+            ..Ur5::default()
+        }
+    }
+
+    /// The same arm, its links kept at or above `min_link_z_m` (see [`Ur5::min_link_z_m`]).
+    pub fn above(self, min_link_z_m: f64) -> Self {
+        Ur5 {
+            min_link_z_m: Some(min_link_z_m),
+            ..self
+        }
+    }
+
+    /// The solutions of `ik_all_with_hint` this arm may take.
+    fn allowed_solutions(
+        &self,
+        base_from_tool0: &Isometry3<f64>,
+        theta6_hint_rad: f64,
+    ) -> Vec<Ur5Joints> {
+        let mut solutions = ik_all_with_hint(base_from_tool0, theta6_hint_rad);
+        if let Some(floor) = self.min_link_z_m {
+            solutions.retain(|q| lowest_link_z_m(q) >= floor);
+        }
+        solutions
     }
 
     fn joints_array(q_rad: &[f64]) -> Result<Ur5Joints, RobotError> {
@@ -317,6 +368,10 @@ impl Robot for Ur5 {
         UR5_JOINT_STATE_RATE_HZ
     }
 
+    fn reach_m(&self) -> f64 {
+        UR5_REACH_M
+    }
+
     fn fk(&self, q_rad: &[f64]) -> Result<Isometry3<f64>, RobotError> {
         let q = Self::joints_array(q_rad)?;
         Ok(fk_base_from_tool0(&q) * self.tool0_from_tcp)
@@ -328,9 +383,14 @@ impl Robot for Ur5 {
             return Err(RobotError::NonFinitePose);
         }
         let base_from_tool0 = base_from_tcp * self.tool0_from_tcp.inverse();
-        ik_nearest(&base_from_tool0, &seed)
+        let solutions = self.allowed_solutions(&base_from_tool0, wrap_to_pi(seed[5]));
+        nearest_solution(&solutions, &seed)
             .map(|q| q.to_vec())
-            .ok_or(RobotError::Unreachable { robot: "ur5" })
+            .ok_or(RobotError::Unreachable {
+                robot: "ur5",
+                distance_m: axis_distance_m(base_from_tcp),
+                reach_m: UR5_REACH_M,
+            })
     }
 }
 
@@ -484,6 +544,45 @@ mod tests {
         let seed = [PI - 0.01, -1.1, 1.3, -1.9, -1.2, 0.4];
         let solution = ik_nearest(&pose, &seed).unwrap();
         assert!((solution[0] - (PI + 0.05)).abs() < 1e-9, "{solution:?}");
+    }
+
+    #[test]
+    fn a_link_floor_drops_the_solutions_reaching_under_it() {
+        // A tool-down pose low in front of the base, as a grasp on the table: of its solutions,
+        // some fold the upper arm back over the shoulder and put the elbow under the table.
+        let down = UnitQuaternion::from_axis_angle(&Vector3::x_axis(), PI);
+        let tcp = Isometry3::from_parts(Translation3::new(0.45, 0.1, 0.02), down);
+        let arm = Ur5::with_tcp(Isometry3::translation(0.0, 0.0, 0.15));
+        let tool0 = tcp * arm.tool0_from_tcp.inverse();
+        let under: Vec<Ur5Joints> = ik_all(&tool0)
+            .into_iter()
+            .filter(|q| lowest_link_z_m(q) < 0.0)
+            .collect();
+        assert!(!under.is_empty());
+        // Seeded right on such a solution, the plain arm takes it; the floored one does not.
+        let seed = under[0];
+        let plain = arm.ik(&tcp, &seed).unwrap();
+        assert!(lowest_link_z_m(&plain.clone().try_into().unwrap()) < 0.0);
+        let floored = arm.clone().above(0.05);
+        let q: Ur5Joints = floored.ik(&tcp, &seed).unwrap().try_into().unwrap();
+        assert!(lowest_link_z_m(&q) >= 0.05, "{q:?}");
+        assert_pose_close(&(fk_base_from_tool0(&q) * arm.tool0_from_tcp), &tcp, 1e-9);
+        // A floor above everything the pose allows: no solution, with the distance and reach.
+        assert_eq!(
+            arm.above(1.0).ik(&tcp, &seed).unwrap_err().to_string(),
+            "ur5: no inverse-kinematics solution 0.461 m from the base axis (reach 0.850 m)"
+        );
+    }
+
+    #[test]
+    fn the_elbow_stays_within_half_a_turn() {
+        // An elbow at −2.9 rad seen from a seed at +3.5: 2π up would be nearer (3.38 rad), but
+        // the elbow cannot pass π; another joint still unwraps by 2π towards its seed.
+        let q = [0.3, -1.1, -2.9, -1.9, -1.2, -5.0];
+        let seed = [0.3, -1.1, 3.5, -1.9, -1.2, 1.2];
+        let unwrapped = unwrap_toward(&q, &seed).unwrap();
+        assert!((unwrapped[2] + 2.9).abs() < 1e-12, "{unwrapped:?}");
+        assert!((unwrapped[5] - (TAU - 5.0)).abs() < 1e-12, "{unwrapped:?}");
     }
 
     #[test]
