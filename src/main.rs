@@ -14,11 +14,11 @@ use duplo_batch::output::{self, ExportOptions, OutputError};
 use duplo_batch::plan::{self, GraspMode, PlanConfig, PlanReport, Stability};
 use duplo_batch::robot::RobotModel;
 use duplo_batch::synth::SynthError;
-use duplo_batch::synth::campaign::{CampaignConfig, run_campaign};
+use duplo_batch::synth::campaign::{CampaignConfig, CampaignStatus, run_campaign};
 use duplo_batch::synth::fault::Fault;
 use duplo_batch::synth::layout::initial_from_yaml;
 use duplo_batch::synth::profile::{CampaignProfile, MotionProfile};
-use duplo_batch::synth::recording::{Progress, RunSummary, synthesize};
+use duplo_batch::synth::recording::{Progress, synthesize};
 use duplo_batch::synth::run::{CameraSettings, RunConfig};
 
 #[derive(Parser)]
@@ -140,6 +140,10 @@ struct SynthArgs {
     /// zstd level of the chunks (1 is fastest; higher levels make smaller files, slower).
     #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(i32).range(1..=22))]
     zstd_level: i32,
+    /// Simulate and record the motion, events and truth without rendering the camera (no
+    /// images in the recording).
+    #[arg(long)]
+    no_render: bool,
     /// Output MCAP file. Default: out/<spec name>.mcap.
     #[arg(short, long)]
     output: Option<PathBuf>,
@@ -153,14 +157,21 @@ struct CampaignArgs {
     /// Runs per tier (the first N structures of each tier folder).
     #[arg(long, default_value_t = 5)]
     per_tier: usize,
-    /// Folder with tier1..tier4 of target specs.
-    #[arg(long, default_value = "datasets/structures")]
-    structures: PathBuf,
+    /// Folder with tier1..tier4 of target specs. Default: the shipped tier structures
+    /// (datasets/structures/tier1..4, built into the binary).
+    #[arg(long)]
+    structures: Option<PathBuf>,
     #[command(flatten)]
     camera: CameraArgs,
     /// Seed of the first run (run k gets seed + k).
     #[arg(long, default_value_t = 0)]
     seed: u64,
+    /// Each run stops at this time limit (s).
+    #[arg(long, default_value_t = 200.0)]
+    time_limit: f64,
+    /// Record the runs without rendering the camera (no images in the recordings).
+    #[arg(long)]
+    no_render: bool,
     /// Output folder.
     #[arg(short, long)]
     output: PathBuf,
@@ -764,6 +775,7 @@ fn synth_config(args: &SynthArgs, catalog: &Catalog) -> Result<RunConfig, Failur
     config.tier = args.tier;
     config.time_limit_s = args.time_limit;
     config.zstd_level = args.zstd_level;
+    config.render = !args.no_render;
     config.plan.max_unit = args.max_unit as usize;
     config.faults = args
         .faults
@@ -786,27 +798,6 @@ fn synth_config(args: &SynthArgs, catalog: &Catalog) -> Result<RunConfig, Failur
     Ok(config)
 }
 
-fn summary_line(s: &RunSummary) -> String {
-    let faults: Vec<String> = s
-        .faults
-        .iter()
-        .map(|f| format!("{}@{}:{}", f.mode, f.step, f.magnitude))
-        .collect();
-    format!(
-        "{}: {} steps, {:.1} s ({:.1} s manipulation), {} frames, {} joint states, {} events, faults [{}], {:.1} MB -> {}",
-        s.status,
-        s.steps,
-        s.duration_s,
-        s.manipulation_s,
-        s.frames,
-        s.joint_states,
-        s.events,
-        faults.join(", "),
-        s.bytes as f64 / 1e6,
-        s.path.display()
-    )
-}
-
 fn cmd_synth(args: &SynthArgs, catalog: &Catalog, quiet: bool) -> Result<ExitCode, Failure> {
     let config = synth_config(args, catalog)?;
     let output = args
@@ -820,7 +811,7 @@ fn cmd_synth(args: &SynthArgs, catalog: &Catalog, quiet: bool) -> Result<ExitCod
     let started = std::time::Instant::now();
     let summary = synthesize(&config, catalog, &output, &Bar::new(quiet))?;
     let wall_s = started.elapsed().as_secs_f64();
-    sayln!("{} ({:.1} s to write)", summary_line(&summary), wall_s);
+    sayln!("{summary} ({wall_s:.1} s to write)");
     // Read it back: what any consumer of the recording sees.
     let recording = ingest::open(&output, &OpenOptions { strict: true })?;
     say!("{}", InspectReport::of(&recording).to_text());
@@ -833,15 +824,14 @@ fn cmd_synth_campaign(
     quiet: bool,
 ) -> Result<ExitCode, Failure> {
     let config = CampaignConfig {
-        profile: args.profile.profile(),
         per_tier: args.per_tier,
         structures: args.structures.clone(),
-        output: args.output.clone(),
         camera: args.camera.settings(),
         seed: args.seed,
+        time_limit_s: args.time_limit,
+        render: !args.no_render,
+        ..CampaignConfig::new(args.profile.profile(), args.output.clone())
     };
-    std::fs::create_dir_all(&config.output)
-        .with_context(|| format!("{}: cannot create", config.output.display()))?;
     let bar = Bar::new(quiet);
     let announce = |k: usize, n: usize, name: &str| {
         if !quiet {
@@ -850,13 +840,35 @@ fn cmd_synth_campaign(
     };
     let runs = run_campaign(&config, catalog, &announce, &bar)?;
     for r in &runs {
-        sayln!("tier{} {:<14} {}", r.tier, r.spec, summary_line(&r.summary));
+        match &r.summary {
+            Some(summary) => sayln!("tier{} {:<14} {summary}", r.tier, r.spec),
+            None => sayln!(
+                "tier{} {:<14} {}: {}",
+                r.tier,
+                r.spec,
+                r.status.name(),
+                r.reason
+            ),
+        }
     }
+    let count = |status: CampaignStatus| runs.iter().filter(|r| r.status == status).count();
     sayln!(
-        "{} runs ({} done) -> {}",
+        "{} runs ({} done, {} failed, {} infeasible, {} error) -> {}",
         runs.len(),
-        runs.iter().filter(|r| r.summary.status == "done").count(),
+        count(CampaignStatus::Done),
+        count(CampaignStatus::Failed),
+        count(CampaignStatus::Infeasible),
+        count(CampaignStatus::Error),
         config.output.join("campaign.csv").display()
     );
-    Ok(ExitCode::SUCCESS)
+    // Every run has its row; a run that could not be made decides the exit code, bad input
+    // (an unreadable spec) first.
+    let errors: Vec<&SynthError> = runs.iter().filter_map(|r| r.error.as_ref()).collect();
+    Ok(if errors.iter().any(|e| e.is_bad_input()) {
+        ExitCode::from(2)
+    } else if errors.is_empty() {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(1)
+    })
 }

@@ -1,6 +1,8 @@
 //! The `synth` and `synth-campaign` commands as the real binary: exit codes and one-line
 //! errors for bad faults, infeasible specs and bad initial layouts; a WorkBenchMark initial
-//! layout honoured in the recorded truth; a campaign's files and manifest.
+//! layout honoured in the recorded truth; a run without rendering; a run that fails early
+//! listing only the faults it injected; a campaign's files and manifest, one row per spec
+//! whatever its run does, from any working directory.
 
 use std::path::Path;
 use std::process::{Command, Output};
@@ -23,11 +25,54 @@ const SMALL: [&str; 9] = [
 ];
 
 fn run(args: &[&str]) -> Output {
+    run_in(Path::new(env!("CARGO_MANIFEST_DIR")), args)
+}
+
+fn run_in(dir: &Path, args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_duplo-batch"))
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .current_dir(dir)
         .args(args)
         .output()
         .expect("the binary runs")
+}
+
+/// The rows of a campaign manifest, header first, as fields.
+fn manifest(dir: &Path) -> Vec<Vec<String>> {
+    let text = std::fs::read_to_string(dir.join("campaign.csv")).unwrap();
+    let mut reader = csv::ReaderBuilder::new()
+        .has_headers(false)
+        .from_reader(text.as_bytes());
+    reader
+        .records()
+        .map(|r| r.unwrap().iter().map(str::to_string).collect())
+        .collect()
+}
+
+const MANIFEST_HEADER: [&str; 11] = [
+    "file",
+    "tier",
+    "spec",
+    "robot",
+    "profile",
+    "seed",
+    "status",
+    "reason",
+    "duration_s",
+    "steps",
+    "faults",
+];
+
+/// A structures folder with `tier1..4/a.yaml`, the given spec in each tier (by repository path).
+fn structures_with(root: &Path, specs: [&str; 4]) {
+    for (k, spec) in specs.iter().enumerate() {
+        let d = root.join(format!("tier{}", k + 1));
+        std::fs::create_dir_all(&d).unwrap();
+        std::fs::copy(
+            Path::new(env!("CARGO_MANIFEST_DIR")).join(spec),
+            d.join("a.yaml"),
+        )
+        .unwrap();
+    }
 }
 
 fn synth(extra: &[&str], out: &Path) -> Output {
@@ -135,20 +180,15 @@ fn a_workbenchmark_initial_layout_is_where_the_bricks_start() {
 fn a_campaign_writes_one_run_per_spec_and_its_manifest() {
     let dir = tempfile::tempdir().unwrap();
     let structures = dir.path().join("structures");
-    for tier in 1..=4 {
-        let d = structures.join(format!("tier{tier}"));
-        std::fs::create_dir_all(&d).unwrap();
-        let spec = if tier == 3 {
-            "datasets/structures/tier3/task_002.yaml".to_string()
-        } else {
-            format!("datasets/structures/tier{tier}/task_001.yaml")
-        };
-        std::fs::copy(
-            Path::new(env!("CARGO_MANIFEST_DIR")).join(spec),
-            d.join("a.yaml"),
-        )
-        .unwrap();
-    }
+    structures_with(
+        &structures,
+        [
+            "datasets/structures/tier1/task_001.yaml",
+            "datasets/structures/tier2/task_001.yaml",
+            "datasets/structures/tier3/task_002.yaml",
+            "datasets/structures/tier4/task_001.yaml",
+        ],
+    );
     let out = dir.path().join("campaign");
     let mut args = vec![
         "synth-campaign",
@@ -165,23 +205,224 @@ fn a_campaign_writes_one_run_per_spec_and_its_manifest() {
     args.extend(&SMALL[..8]);
     let res = run(&args);
     assert_eq!(res.status.code(), Some(0), "{}", stderr(&res));
-    let csv = std::fs::read_to_string(out.join("campaign.csv")).unwrap();
-    let rows: Vec<&str> = csv.lines().collect();
-    assert_eq!(
-        rows[0],
-        "file,tier,spec,robot,profile,seed,status,duration_s,steps,faults"
-    );
-    assert_eq!(rows.len(), 5, "{csv}");
-    for (k, row) in rows[1..].iter().enumerate() {
-        let cols: Vec<&str> = row.split(',').collect();
+    let rows = manifest(&out);
+    assert_eq!(rows[0], MANIFEST_HEADER);
+    assert_eq!(rows.len(), 5, "{rows:?}");
+    for (k, cols) in rows[1..].iter().enumerate() {
         assert_eq!(cols[0], format!("tier{}/a.mcap", k + 1));
         assert_eq!(
-            (cols[3], cols[4], cols[5]),
+            (cols[3].as_str(), cols[4].as_str(), cols[5].as_str()),
             ("panda", "sim-panda", (5 + k).to_string().as_str())
         );
-        let rec = ingest::open(out.join(cols[0]), &OpenOptions { strict: true }).unwrap();
+        let rec = ingest::open(out.join(&cols[0]), &OpenOptions { strict: true }).unwrap();
         let meta = rec.metadata().iter().find(|m| m.name == "duplo").unwrap();
         assert_eq!(meta.entries["tier"], (k + 1).to_string());
         assert_eq!(meta.entries["status"], cols[6]);
+        assert_eq!(meta.entries["reason"], cols[7]);
+        assert!(["done", "failed"].contains(&cols[6].as_str()), "{cols:?}");
     }
+}
+
+#[test]
+fn an_infeasible_spec_is_a_campaign_row_and_the_other_runs_go_on() {
+    let dir = tempfile::tempdir().unwrap();
+    let structures = dir.path().join("structures");
+    structures_with(
+        &structures,
+        [
+            "datasets/structures/tier1/task_001.yaml",
+            "../shared/external/workbenchmark/benchmark_tasks/tier4/task_008.yaml",
+            "datasets/structures/tier3/task_001.yaml",
+            "datasets/structures/tier4/task_001.yaml",
+        ],
+    );
+    std::fs::write(structures.join("tier4/b.yaml"), "blocks: [oops\n").unwrap();
+    let out = dir.path().join("campaign");
+    let (s, o) = (structures.display().to_string(), out.display().to_string());
+    let res = run(&[
+        "synth-campaign",
+        "--profile",
+        "real-ur5",
+        "--per-tier",
+        "2",
+        "--no-render",
+        "--quiet",
+        "--time-limit",
+        "150",
+        "--structures",
+        &s,
+        "-o",
+        &o,
+    ]);
+    // An unreadable spec is bad input: exit 2, after every run has its row.
+    assert_eq!(res.status.code(), Some(2), "{}", stderr(&res));
+    let rows = manifest(&out);
+    assert_eq!(rows[0], MANIFEST_HEADER);
+    // The profile draws faults: a recorded run is done or failed.
+    let kind = |status: &str| match status {
+        "done" | "failed" => "recorded".to_string(),
+        other => other.to_string(),
+    };
+    let status: Vec<(String, String)> = rows[1..]
+        .iter()
+        .map(|r| (r[2].clone(), kind(&r[6])))
+        .collect();
+    let want = [
+        ("a", "recorded"),
+        ("a", "infeasible"),
+        ("a", "recorded"),
+        ("a", "recorded"),
+        ("b", "error"),
+    ]
+    .map(|(a, b)| (a.to_string(), b.to_string()));
+    assert_eq!(status, want);
+    let infeasible = &rows[2];
+    assert_eq!(infeasible[0], "", "no recording for an infeasible spec");
+    assert_eq!(
+        infeasible[7],
+        "brick \"4x2_brick_10\": press point (-0.048, 0.212) is outside the hull of the \
+         footprints that carry it"
+    );
+    assert!(!out.join("tier2/a.mcap").exists());
+    let error = &rows[5];
+    assert_eq!(error[0], "");
+    assert!(
+        error[7].starts_with(&format!("{}: ", structures.join("tier4/b.yaml").display())),
+        "{error:?}"
+    );
+    for row in [&rows[1], &rows[3], &rows[4]] {
+        assert!(out.join(&row[0]).exists(), "{row:?}");
+        assert_eq!(row[7].is_empty(), row[6] == "done", "{row:?}");
+    }
+}
+
+#[test]
+fn a_campaign_of_the_shipped_structures_runs_from_any_directory() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("campaign");
+    let o = out.display().to_string();
+    let res = run_in(
+        dir.path(),
+        &[
+            "synth-campaign",
+            "--profile",
+            "sim-panda",
+            "--per-tier",
+            "1",
+            "--no-render",
+            "--quiet",
+            "-o",
+            &o,
+        ],
+    );
+    assert_eq!(res.status.code(), Some(0), "{}", stderr(&res));
+    let rows = manifest(&out);
+    assert_eq!(rows.len(), 5);
+    for (k, row) in rows[1..].iter().enumerate() {
+        assert_eq!(row[0], format!("tier{}/task_001.mcap", k + 1));
+        assert_eq!(row[2], "task_001");
+        assert!(out.join(&row[0]).exists());
+    }
+}
+
+#[test]
+fn a_missing_structures_folder_is_exit_2_naming_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let missing = dir.path().join("nope");
+    let out = dir.path().join("campaign");
+    let (m, o) = (missing.display().to_string(), out.display().to_string());
+    let res = run(&[
+        "synth-campaign",
+        "--profile",
+        "sim-panda",
+        "--structures",
+        &m,
+        "-o",
+        &o,
+    ]);
+    assert_eq!(res.status.code(), Some(2));
+    assert_eq!(stderr(&res), format!("error: {m}: no such folder\n"));
+    assert!(!out.exists());
+    // A tier folder missing from an existing one is named too.
+    std::fs::create_dir_all(missing.join("tier1")).unwrap();
+    let res = run(&[
+        "synth-campaign",
+        "--profile",
+        "sim-panda",
+        "--structures",
+        &m,
+        "-o",
+        &o,
+    ]);
+    assert_eq!(res.status.code(), Some(2));
+    assert_eq!(
+        stderr(&res),
+        format!(
+            "error: {}: no such folder\n",
+            missing.join("tier2").display()
+        )
+    );
+}
+
+#[test]
+fn no_render_records_motion_and_truth_without_images() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("plain.mcap");
+    let o = synth(&["--no-render"], &out);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let rec = ingest::open(&out, &OpenOptions { strict: true }).unwrap();
+    let topics: Vec<String> = rec.channels().iter().map(|c| c.topic.clone()).collect();
+    for t in [
+        "/joint_states",
+        "/tf",
+        "/tf_static",
+        "/assembly/event",
+        "/gt/bricks",
+    ] {
+        assert!(topics.iter().any(|x| x == t), "{t} missing: {topics:?}");
+    }
+    assert!(
+        !topics.iter().any(|t| t.starts_with("/camera")),
+        "{topics:?}"
+    );
+    let meta = rec.metadata().iter().find(|m| m.name == "duplo").unwrap();
+    assert_eq!(meta.entries["camera"], "none");
+    assert!(
+        String::from_utf8_lossy(&o.stdout).contains(" 0 frames, "),
+        "{}",
+        String::from_utf8_lossy(&o.stdout)
+    );
+}
+
+#[test]
+fn a_run_that_fails_early_lists_only_the_faults_it_injected() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("early.mcap");
+    // Five misses at step 1 fail the run there: the topple planned at step 6 never happens.
+    let o = synth(
+        &[
+            "--no-render",
+            "--fault",
+            "missed_grasp@1:5",
+            "--fault",
+            "press_topple@6",
+        ],
+        &out,
+    );
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    let summary = stdout.lines().next().unwrap();
+    assert!(summary.starts_with("failed: step 1: "), "{summary}");
+    assert!(
+        summary.contains(" faults [missed_grasp@1:5], "),
+        "{summary}"
+    );
+    let rec = ingest::open(&out, &OpenOptions { strict: true }).unwrap();
+    let meta = rec.metadata().iter().find(|m| m.name == "duplo").unwrap();
+    assert_eq!(meta.entries["faults"], "missed_grasp@1:5");
+    assert_eq!(meta.entries["status"], "failed");
+    assert_eq!(
+        meta.entries["reason"],
+        "step 1: closed on nothing: width 0.0 mm after 4 attempts"
+    );
 }

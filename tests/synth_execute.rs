@@ -7,7 +7,9 @@ use duplo_batch::ingest::decode::ExecutionEvent;
 use duplo_batch::model::{Catalog, TargetSpec};
 use duplo_batch::robot::{GripperModel, RobotModel, gripper::DEFAULT_GRASP_COMPLIANCE_M};
 use duplo_batch::synth::SynthError;
-use duplo_batch::synth::execute::{Attached, ROBOTIQ_TCP_OFFSET_M, RunStatus, Timeline};
+use duplo_batch::synth::execute::{
+    Attached, BrickInfo, ExecSettings, ROBOTIQ_TCP_OFFSET_M, RunStatus, Timeline, execute,
+};
 use duplo_batch::synth::fault::{Fault, FaultMode};
 use duplo_batch::synth::run::{RunConfig, Simulation, simulate, target_poses};
 use nalgebra::{Isometry3, Vector3};
@@ -187,6 +189,19 @@ fn missed_grasp_closes_on_nothing_and_retries() {
 }
 
 #[test]
+fn a_run_that_fails_early_injects_only_the_faults_before_the_failure() {
+    let s = with_faults(&["missed_grasp@1:5", "press_topple@6", "timeout@7"]);
+    assert!(matches!(&s.timeline.status, RunStatus::Failed(d) if d.starts_with("step 1: ")));
+    assert_eq!(s.faults, [Fault::parse("missed_grasp@1:5").unwrap()]);
+    assert_eq!(s.timeline.faults.len(), 1);
+    // All of them when the run gets there.
+    let s = with_faults(&["missed_grasp@1:1", "press_topple@6"]);
+    assert_eq!(s.timeline.status, RunStatus::Done);
+    let names: Vec<String> = s.faults.iter().map(Fault::to_string).collect();
+    assert_eq!(names, ["missed_grasp@1:1", "press_topple@6:1"]);
+}
+
+#[test]
 fn incomplete_insertion_leaves_the_brick_above_seated() {
     let clean = with_faults(&[]);
     let s = with_faults(&["incomplete_insertion@5:0.005"]);
@@ -350,4 +365,72 @@ fn every_tier_structure_is_built_by_both_robots() {
         }
     }
     assert_eq!(runs, 240);
+}
+
+#[test]
+fn a_goal_out_of_reach_names_the_pose_its_distance_and_the_reach_once() {
+    let c = reference_config();
+    let s = simulate(&c).unwrap();
+    let mut actions = s.actions.clone();
+    // The first brick's target moved 1.2 m out along the base's x axis, level and turned as the
+    // plan turns it.
+    let target = &mut actions[0].targets[0];
+    target.translation.x = 1.2;
+    target.translation.y = 0.0;
+    let bricks: Vec<BrickInfo> = c
+        .spec
+        .bricks
+        .iter()
+        .map(|b| BrickInfo {
+            name: b.name.clone(),
+            studs: b.studs,
+            height_m: b.height_m,
+        })
+        .collect();
+    let settings = |robot| ExecSettings {
+        robot,
+        profile: &c.profile,
+        camera_rate_hz: c.camera.rate_hz,
+        time_limit_s: c.time_limit_s,
+        start_ns: c.start_ns,
+        faults: &[],
+        seed: c.seed,
+        base_from_assembly_plate: s.layout.base_from_assembly_plate,
+        pitch_m: c.spec.stud_pitch_m,
+    };
+    let err = execute(
+        &actions,
+        &s.layout.initial,
+        &bricks,
+        &settings(RobotModel::Ur5),
+    )
+    .unwrap_err();
+    assert!(matches!(err, SynthError::Motion { step: 0, .. }), "{err:?}");
+    assert_eq!(
+        err.to_string(),
+        "step 0 (brick \"4x2_brick_3\"), PREPLACE, TCP goal (1.200, 0.000, 0.079) m in base: \
+         ur5: no inverse-kinematics solution 1.200 m from the base axis (reach 0.850 m)"
+    );
+    // Said once: no wrapped source repeats it in a printed chain.
+    assert!(std::error::Error::source(&err).is_none());
+    // The Panda's numeric solver says how far it got, then the same facts.
+    let err = execute(
+        &actions,
+        &s.layout.initial,
+        &bricks,
+        &settings(RobotModel::Panda),
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(
+        err.starts_with(
+            "step 0 (brick \"4x2_brick_3\"), PREPLACE, TCP goal (1.200, 0.000, 0.079) m in \
+             base: panda: inverse kinematics did not converge in "
+        ),
+        "{err}"
+    );
+    assert!(
+        err.ends_with(" 1.200 m from the base axis (reach 0.855 m)"),
+        "{err}"
+    );
 }

@@ -2,6 +2,7 @@
 
 use std::path::PathBuf;
 
+use crate::model::SpecError;
 use crate::robot::RobotError;
 
 /// Why a run could not be synthesised.
@@ -19,18 +20,28 @@ pub enum SynthError {
     /// The planner found no assembly order.
     #[error("the target spec has no feasible assembly order ({status}): {reason}")]
     Infeasible { status: String, reason: String },
-    /// A motion the arm cannot make.
-    #[error("step {step} (brick {brick:?}), {phase}, TCP goal ({:.3}, {:.3}, {:.3}) m in base: {source}", goal_m[0], goal_m[1], goal_m[2])]
+    /// A motion the arm cannot make. The robot's error (which says how far the pose is from
+    /// the base and what the arm reaches) is part of the message, not a `source`, so that a
+    /// printed error chain says it once.
+    #[error(
+        "step {step} (brick {brick:?}), {phase}, TCP goal ({:.3}, {:.3}, {:.3}) m in base: {cause}",
+        goal_m[0], goal_m[1], goal_m[2]
+    )]
     Motion {
         step: usize,
         brick: String,
         phase: &'static str,
         goal_m: [f64; 3],
-        #[source]
-        source: Box<RobotError>,
+        cause: Box<RobotError>,
     },
     #[error("{}: {message}", path.display())]
     Io { path: PathBuf, message: String },
+    /// A folder that should hold specs does not exist.
+    #[error("{}: no such folder", path.display())]
+    MissingFolder { path: PathBuf },
+    /// A spec file that is not a valid target spec (the spec error names the brick and field).
+    #[error("{}: {cause}", path.display())]
+    Spec { path: PathBuf, cause: SpecError },
     #[error(transparent)]
     Render(#[from] super::render::RenderError),
     #[error(transparent)]
@@ -42,7 +53,11 @@ impl SynthError {
     pub fn is_bad_input(&self) -> bool {
         matches!(
             self,
-            SynthError::Fault { .. } | SynthError::Initial { .. } | SynthError::Config(_)
+            SynthError::Fault { .. }
+                | SynthError::Initial { .. }
+                | SynthError::Config(_)
+                | SynthError::MissingFolder { .. }
+                | SynthError::Spec { .. }
         )
     }
 }

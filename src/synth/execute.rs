@@ -41,6 +41,10 @@ pub const PREGRASP_CLEARANCE_M: f64 = 0.01;
 const SLOWDOWNS: usize = 3;
 /// Peak joint speed of the joint-space fallback for a contact move (rad/s).
 const CONTACT_JOINT_SPEED_RADPS: f64 = 0.3;
+/// How high above the table top the UR5's elbow, wrists and flange stay (m): about a link's
+/// radius. (Of the UR5's IK branches, the one that folds the upper arm back over the shoulder
+/// would put the elbow under the table.)
+pub const LINK_CLEARANCE_M: f64 = 0.05;
 /// Time the world is still recorded after DONE or FAILED (s).
 pub const TAIL_S: f64 = 0.5;
 
@@ -97,7 +101,36 @@ pub struct FrameRow {
 #[derive(Debug, Clone, PartialEq)]
 pub enum RunStatus {
     Done,
+    /// Failed, and why (the step and what went wrong).
     Failed(String),
+}
+
+impl RunStatus {
+    /// `done` or `failed` (the `status` of the `duplo` metadata and of a campaign's manifest).
+    pub fn name(&self) -> &'static str {
+        match self {
+            RunStatus::Done => "done",
+            RunStatus::Failed(_) => "failed",
+        }
+    }
+
+    /// Why the run failed; empty when it is done.
+    pub fn reason(&self) -> &str {
+        match self {
+            RunStatus::Done => "",
+            RunStatus::Failed(reason) => reason,
+        }
+    }
+}
+
+impl std::fmt::Display for RunStatus {
+    /// `done`, or `failed: <reason>`.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            RunStatus::Done => f.write_str("done"),
+            RunStatus::Failed(reason) => write!(f, "failed: {reason}"),
+        }
+    }
 }
 
 /// Everything the run produced, in time order within each list.
@@ -150,7 +183,9 @@ pub fn tool0_from_tcp(robot: RobotModel) -> Isometry3<f64> {
 /// The arm whose `fk` reaches the gripper TCP.
 fn arm_with_tcp(robot: RobotModel) -> Box<dyn Robot + Send + Sync> {
     match robot {
-        RobotModel::Ur5 => Box::new(crate::robot::Ur5::with_tcp(tool0_from_tcp(robot))),
+        RobotModel::Ur5 => {
+            Box::new(crate::robot::Ur5::with_tcp(tool0_from_tcp(robot)).above(LINK_CLEARANCE_M))
+        }
         // More iterations than the default: the transport goals start far from the seed.
         RobotModel::Panda => Box::new(crate::robot::Panda {
             ik_config: crate::robot::PandaIkConfig {
@@ -313,7 +348,7 @@ fn tilted_rest(
 }
 
 impl<'a> Exec<'a> {
-    fn motion_error(&self, source: crate::robot::RobotError) -> Stop {
+    fn motion_error(&self, cause: crate::robot::RobotError) -> Stop {
         let brick = self
             .bricks
             .get(self.current_brick)
@@ -325,7 +360,7 @@ impl<'a> Exec<'a> {
             brick,
             phase: self.phase,
             goal_m: [g.x, g.y, g.z],
-            source: Box::new(source),
+            cause: Box::new(cause),
         })
     }
 
@@ -1091,7 +1126,7 @@ pub fn execute(
         brick: String::new(),
         phase: "home",
         goal_m: [0.0; 3],
-        source: Box::new(e),
+        cause: Box::new(e),
     })?;
     let gripper = settings.robot.gripper();
     let rate = arm.joint_state_rate_hz();
@@ -1151,13 +1186,15 @@ pub fn execute(
 }
 
 impl<'a> Exec<'a> {
+    /// A joint move back to the home configuration itself (not to some other IK branch of its
+    /// TCP pose).
     fn go_home(&mut self) -> Flow<()> {
         self.phase = "home";
-        let home = self
-            .arm
-            .fk(self.arm.home_rad())
+        let home_q = self.arm.home_rad().to_vec();
+        self.goal = self.arm.fk(&home_q).map_err(|e| self.motion_error(e))?;
+        let traj = joint_motion(self.arm.as_ref(), &self.q, &home_q, &self.config(true))
             .map_err(|e| self.motion_error(e))?;
-        self.joint_to(home, None, (1.0, 1.0))
+        self.play(traj.samples, None, (1.0, 1.0))
     }
 
     fn run(&mut self, actions: &[Action]) -> Result<(), SynthError> {

@@ -215,6 +215,13 @@ impl Fault {
     }
 }
 
+impl fmt::Display for Fault {
+    /// `MODE@STEP:MAG`, as [`Fault::parse`] reads it back.
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}@{}:{}", self.mode, self.step, self.magnitude)
+    }
+}
+
 fn unit_name(unit: MagnitudeUnit) -> &'static str {
     match unit {
         MagnitudeUnit::Metres => "m",

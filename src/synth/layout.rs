@@ -5,8 +5,10 @@
 //!
 //! Frames: the robot `base` has z up with the table top at z = 0. The `assembly_plate` frame is
 //! the target spec's frame (so spec coordinates are plate coordinates); the plate's studs lie on
-//! the spec's own lattice. The midpoint between the structure and the pick area sits at
-//! [`WORKSPACE_CENTRE_M`] in front of the robot.
+//! the spec's own lattice. The base stands beside the gap between the two plates, as the
+//! reference setup places its arm, where every point the run reaches (the structure, the loose
+//! bricks, the staging area) lies deepest inside [`REACH_BAND_M`] ([`place_base`]), turned so
+//! that they lie in front of it (+x).
 
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use rand::{Rng, RngExt};
@@ -17,8 +19,12 @@ use crate::model::{TargetSpec, yaml::parse_yaml};
 use super::SynthError;
 use super::scene::{PLATE_THICKNESS_M, STUD_HEIGHT_M};
 
-/// Where the midpoint between structure and pick area goes, in `base` (metres).
-pub const WORKSPACE_CENTRE_M: [f64; 2] = [0.45, 0.0];
+/// Distances from the base axis (m) within which both arms reach every TCP pose a run asks
+/// for (tool pointing down, any turn about the vertical, from the table to above the tallest
+/// tier structure); [`place_base`] keeps every point of a layout inside it.
+pub const REACH_BAND_M: [f64; 2] = [0.30, 0.70];
+/// Step of the search along the plates' bisector in [`place_base`] (m).
+const BASE_SEARCH_STEP_M: f64 = 0.0025;
 /// Studs of margin around the structure on the assembly plate.
 pub const ASSEMBLY_MARGIN_STUDS: u32 = 3;
 /// Free space between the two plates (metres).
@@ -55,6 +61,9 @@ pub struct Layout {
     /// Body-centre pose of every spec brick in `base`, in spec order.
     pub initial: Vec<Isometry3<f64>>,
     pub pitch_m: f64,
+    /// Centre of everything the run reaches (structure, loose bricks, staging area) in `base`
+    /// (x, y; metres): where the table is centred.
+    pub workspace_centre_m: [f64; 2],
 }
 
 /// A loose brick as a WorkBenchMark ground-truth file gives it (`initial_blocks`).
@@ -218,6 +227,107 @@ fn staging_rows(staging: [u32; 2]) -> u32 {
     if staging == [0, 0] { 0 } else { staging[1] + 1 }
 }
 
+/// Corners of a `extent` rectangle centred at `centre`, turned `yaw_rad`.
+fn rectangle_corners(centre: [f64; 2], extent: [f64; 2], yaw_rad: f64) -> [[f64; 2]; 4] {
+    let (s, c) = yaw_rad.sin_cos();
+    [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)].map(|(u, v)| {
+        let (x, y) = (u * extent[0] / 2.0, v * extent[1] / 2.0);
+        [centre[0] + c * x - s * y, centre[1] + s * x + c * y]
+    })
+}
+
+/// Smallest margin of `points` to the edges of `band` as seen from `base` (negative: some
+/// point lies outside).
+fn band_margin_m(base: [f64; 2], points: &[[f64; 2]], band: [f64; 2]) -> f64 {
+    points
+        .iter()
+        .map(|p| {
+            let d = (p[0] - base[0]).hypot(p[1] - base[1]);
+            (d - band[0]).min(band[1] - d)
+        })
+        .fold(f64::INFINITY, f64::min)
+}
+
+/// Where the robot base stands, as `base_from_plate` for points given in that plate's frame
+/// (`z` lifts the plate frame above the base's, the table top).
+///
+/// The base goes on the perpendicular bisector of `from`–`to` (the two plates' centres), at the
+/// offset where `points` lie deepest inside `band` (the largest margin to either edge; the
+/// first such offset from the `-` side on a tie), and is turned so that its +x axis points at
+/// the midpoint of `from`–`to`. A set that fits nowhere gets the offset where it sticks out
+/// least.
+pub fn place_base(
+    points: &[[f64; 2]],
+    from: [f64; 2],
+    to: [f64; 2],
+    band: [f64; 2],
+    z: f64,
+) -> Isometry3<f64> {
+    let mid = [(from[0] + to[0]) / 2.0, (from[1] + to[1]) / 2.0];
+    let along = [to[0] - from[0], to[1] - from[1]];
+    let length = along[0].hypot(along[1]);
+    let normal = if length > 1e-9 {
+        [-along[1] / length, along[0] / length]
+    } else {
+        [0.0, 1.0]
+    };
+    let reach = band[1] * 2.0;
+    let steps = (reach / BASE_SEARCH_STEP_M).ceil() as i32;
+    let at = |t: f64| [mid[0] + normal[0] * t, mid[1] + normal[1] * t];
+    let (mut best_t, mut best_margin) = (band[1], f64::NEG_INFINITY);
+    for k in -steps..=steps {
+        let t = k as f64 * BASE_SEARCH_STEP_M;
+        let margin = band_margin_m(at(t), points, band);
+        if margin > best_margin {
+            (best_t, best_margin) = (t, margin);
+        }
+    }
+    let base = at(best_t);
+    let yaw = (mid[1] - base[1]).atan2(mid[0] - base[0]);
+    let plate_from_base = Isometry3::from_parts(
+        Translation3::new(base[0], base[1], -z),
+        UnitQuaternion::from_axis_angle(&Vector3::z_axis(), yaw),
+    );
+    plate_from_base.inverse()
+}
+
+/// Every point (x, y in the assembly-plate frame) a run reaches: the corners of the target
+/// bricks, of the loose bricks and of the staging area.
+fn reached_points(
+    spec: &TargetSpec,
+    loose: &[LoosePose],
+    staging_in_assembly: Option<([f64; 2], [f64; 2])>,
+) -> Vec<[f64; 2]> {
+    let p = spec.stud_pitch_m;
+    let mut points = Vec::with_capacity(8 * spec.bricks.len() + 4);
+    for b in &spec.bricks {
+        let lo = [0, 1].map(|a| spec.lattice_origin_m[a] + b.footprint.min[a] as f64 * p);
+        let hi = [0, 1].map(|a| spec.lattice_origin_m[a] + b.footprint.end()[a] as f64 * p);
+        points.extend([
+            [lo[0], lo[1]],
+            [hi[0], lo[1]],
+            [hi[0], hi[1]],
+            [lo[0], hi[1]],
+        ]);
+    }
+    for (l, b) in loose.iter().zip(&spec.bricks) {
+        points.extend(rectangle_corners(
+            l.centre_m,
+            extent_m(b.studs, p),
+            l.yaw_rad,
+        ));
+    }
+    if let Some((lo, hi)) = staging_in_assembly {
+        points.extend([
+            [lo[0], lo[1]],
+            [hi[0], lo[1]],
+            [hi[0], hi[1]],
+            [lo[0], hi[1]],
+        ]);
+    }
+    points
+}
+
 fn pose_in_plate(centre: [f64; 2], z: f64, yaw_rad: f64) -> Isometry3<f64> {
     Isometry3::from_parts(
         Translation3::new(centre[0], centre[1], z),
@@ -292,18 +402,41 @@ pub fn layout<R: Rng>(
             pick_studs[1] as f64 * p / 2.0,
             0.0,
         );
-    let mid = [
-        (structure_centre[0] + pick_centre_in_assembly.x) / 2.0,
-        (structure_centre[1] + pick_centre_in_assembly.y) / 2.0,
+    let staging_min_cell = [
+        (pick_studs[0] - staging[0]) as i32 / 2,
+        loose_cells[1] as i32,
     ];
-    let base_from_assembly_plate = Isometry3::from_parts(
-        Translation3::new(
-            WORKSPACE_CENTRE_M[0] - mid[0],
-            WORKSPACE_CENTRE_M[1] - mid[1],
-            PLATE_THICKNESS_M,
-        ),
-        UnitQuaternion::identity(),
+    let staging_in_assembly = (staging != [0, 0]).then(|| {
+        let corner = |cell: [i32; 2]| {
+            let q = assembly_from_pick
+                * nalgebra::Point3::new(cell[0] as f64 * p, cell[1] as f64 * p, 0.0);
+            [q.x, q.y]
+        };
+        (
+            corner(staging_min_cell),
+            corner([
+                staging_min_cell[0] + staging[0] as i32,
+                staging_min_cell[1] + staging[1] as i32,
+            ]),
+        )
+    });
+    let points = reached_points(spec, &loose, staging_in_assembly);
+    let base_from_assembly_plate = place_base(
+        &points,
+        structure_centre,
+        [pick_centre_in_assembly.x, pick_centre_in_assembly.y],
+        REACH_BAND_M,
+        PLATE_THICKNESS_M,
     );
+    let (mut lo_all, mut hi_all) = ([f64::MAX; 2], [f64::MIN; 2]);
+    for q in &points {
+        let b = base_from_assembly_plate * nalgebra::Point3::new(q[0], q[1], 0.0);
+        for (a, v) in [b.x, b.y].into_iter().enumerate() {
+            lo_all[a] = lo_all[a].min(v);
+            hi_all[a] = hi_all[a].max(v);
+        }
+    }
+    let workspace_centre_m = [0, 1].map(|a| (lo_all[a] + hi_all[a]) / 2.0);
     let base_from_pick_plate = base_from_assembly_plate
         * Isometry3::from_parts(assembly_from_pick, UnitQuaternion::identity());
     let initial = loose
@@ -319,12 +452,10 @@ pub fn layout<R: Rng>(
         base_from_pick_plate,
         assembly_grid: assembly,
         pick_grid,
-        staging_min_cell: [
-            (pick_studs[0] - staging[0]) as i32 / 2,
-            loose_cells[1] as i32,
-        ],
+        staging_min_cell,
         initial,
         pitch_m: p,
+        workspace_centre_m,
     }
 }
 
@@ -371,6 +502,88 @@ mod tests {
                 let d = (a.translation.vector - b.translation.vector).xy().norm();
                 assert!(d - ra - rb >= MIN_LOOSE_CLEARANCE_M - 1e-9, "{i} {j}: {d}");
             }
+        }
+    }
+
+    /// Distances from the base axis of every point `layout` made the run reach.
+    fn reached_distances(spec: &TargetSpec, loose: Option<&[LoosePose]>) -> Vec<f64> {
+        let l = layout(spec, loose, [0, 0], &mut ChaCha8Rng::seed_from_u64(1));
+        let plate_from_base = l.base_from_assembly_plate.inverse();
+        let loose: Vec<LoosePose> = l
+            .initial
+            .iter()
+            .map(|pose| {
+                let local = plate_from_base * pose;
+                LoosePose {
+                    centre_m: [local.translation.x, local.translation.y],
+                    bottom_z_m: 0.0,
+                    yaw_rad: local.rotation.euler_angles().2,
+                }
+            })
+            .collect();
+        reached_points(spec, &loose, None)
+            .iter()
+            .map(|q| {
+                let b = l.base_from_assembly_plate * nalgebra::Point3::new(q[0], q[1], 0.0);
+                b.x.hypot(b.y)
+            })
+            .collect()
+    }
+
+    #[test]
+    fn benchmark_and_drawn_layouts_lie_inside_the_reach_band() {
+        let dir = concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../shared/external/workbenchmark/ground_truth"
+        );
+        // Tier 3 task 1: loose bricks 0.25–0.63 m out along x, 0.4 m from the targets.
+        let text = std::fs::read_to_string(format!("{dir}/tier3/task_001.yaml")).unwrap();
+        let spec = TargetSpec::from_yaml(&text, Catalog::embedded()).unwrap();
+        let loose = initial_from_yaml(&text, "task_001.yaml", &spec).unwrap();
+        let drawn = reference();
+        for (name, spec, d) in [
+            ("benchmark", &spec, reached_distances(&spec, Some(&loose))),
+            ("drawn", &drawn, reached_distances(&drawn, None)),
+        ] {
+            // Four corners of each target brick and of each loose one.
+            assert_eq!(d.len(), 8 * spec.bricks.len(), "{name}");
+            for d in d {
+                assert!(
+                    d > REACH_BAND_M[0] && d < REACH_BAND_M[1],
+                    "{name}: {d:.3} m"
+                );
+            }
+        }
+        // The base faces the plates: their middle lies on its +x axis.
+        let l = layout(
+            &spec,
+            Some(&loose),
+            [0, 0],
+            &mut ChaCha8Rng::seed_from_u64(1),
+        );
+        let [x, y] = l.workspace_centre_m;
+        assert!(x > 0.3 && y.abs() < 0.2 * x, "{x} {y}");
+    }
+
+    #[test]
+    fn the_base_goes_beside_the_gap_where_the_points_sit_deepest_in_the_band() {
+        // Two points 0.6 m apart: the base on their bisector, 0.4 m off the line, both at 0.5 m.
+        let points = [[0.0, 0.3], [0.0, -0.3]];
+        let base_from_plate = place_base(&points, points[0], points[1], [0.3, 0.7], 0.01);
+        let plate_from_base = base_from_plate.inverse();
+        let base = plate_from_base.translation.vector;
+        assert!(
+            (base.x.abs() - 0.4).abs() < 1e-9 && base.y.abs() < 1e-9,
+            "{base}"
+        );
+        assert!((base.z + 0.01).abs() < 1e-12);
+        // The first tie from the `-` side of the bisector's normal (here −x), facing +x.
+        assert!(base.x < 0.0);
+        let mid = base_from_plate * nalgebra::Point3::new(0.0, 0.0, 0.0);
+        assert!((mid.x - 0.4).abs() < 1e-9 && mid.y.abs() < 1e-9, "{mid}");
+        for q in points {
+            let b = base_from_plate * nalgebra::Point3::new(q[0], q[1], 0.0);
+            assert!((b.x.hypot(b.y) - 0.5).abs() < 1e-9);
         }
     }
 

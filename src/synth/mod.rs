@@ -12,7 +12,8 @@
 //! - [`render`]: a CPU z-buffer rasteriser producing aligned colour (rgb8) and depth (16UC1 mm)
 //!   with a D435-like depth noise model;
 //! - [`record`]: the CDR encoder and the MCAP recorder; [`recording`]: a run's topics;
-//! - [`run`]: one run from its inputs; [`campaign`]: many.
+//! - [`run`]: one run from its inputs; [`campaign`]: many, over the tier structures that
+//!   [`tier_specs`] embeds.
 
 pub mod actions;
 pub mod camera;
@@ -27,5 +28,6 @@ pub mod recording;
 pub mod render;
 pub mod run;
 pub mod scene;
+pub mod tier_specs;
 
 pub use error::SynthError;

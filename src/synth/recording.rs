@@ -22,7 +22,7 @@ use super::SynthError;
 use super::camera::CameraModel;
 use super::execute::{FrameRow, JointRow, RunStatus, Timeline};
 use super::fault::Fault;
-use super::layout::{Layout, WORKSPACE_CENTRE_M};
+use super::layout::Layout;
 use super::record::{PipelinedRecorder, Recorder, RecorderOptions};
 use super::render::{DepthNoise, RenderConfig, Renderer, RgbdFrame};
 use super::run::{GENERATOR_VERSION, RunConfig, Simulation, simulate};
@@ -75,17 +75,38 @@ impl Progress for NoProgress {}
 #[derive(Debug, Clone, PartialEq)]
 pub struct RunSummary {
     pub path: PathBuf,
-    /// `done`, or `failed: <reason>`.
-    pub status: String,
+    pub status: RunStatus,
     pub duration_s: f64,
     pub manipulation_s: f64,
     /// Steps of the executed plan.
     pub steps: usize,
+    /// Camera frames recorded (0 without rendering).
     pub frames: usize,
     pub joint_states: usize,
     pub events: usize,
     pub faults: Vec<Fault>,
     pub bytes: u64,
+}
+
+impl std::fmt::Display for RunSummary {
+    /// One line: status, steps, durations, message counts, the injected faults, size and file.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let faults: Vec<String> = self.faults.iter().map(Fault::to_string).collect();
+        write!(
+            f,
+            "{}: {} steps, {:.1} s ({:.1} s manipulation), {} frames, {} joint states, {} events, faults [{}], {:.1} MB -> {}",
+            self.status,
+            self.steps,
+            self.duration_s,
+            self.manipulation_s,
+            self.frames,
+            self.joint_states,
+            self.events,
+            faults.join(", "),
+            self.bytes as f64 / 1e6,
+            self.path.display()
+        )
+    }
 }
 
 /// The table, plates and studs the renderer draws for a layout.
@@ -100,7 +121,7 @@ pub fn workspace(layout: &Layout) -> Workspace {
     Workspace {
         table: Table {
             top_z_m: 0.0,
-            center_m: WORKSPACE_CENTRE_M,
+            center_m: layout.workspace_centre_m,
             half_extent_m: [0.75, 0.75],
             rgb: super::scene::colors::TABLE_WOOD,
         },
@@ -327,11 +348,7 @@ fn gt_bricks(frame: &FrameRow, spec: &TargetSpec) -> BrickStateArray {
 
 /// The `duplo` metadata record.
 fn metadata(config: &RunConfig, sim: &Simulation) -> BTreeMap<String, String> {
-    let faults: Vec<String> = sim
-        .faults
-        .iter()
-        .map(|f| format!("{}@{}:{}", f.mode, f.step, f.magnitude))
-        .collect();
+    let faults: Vec<String> = sim.faults.iter().map(Fault::to_string).collect();
     let mut m = BTreeMap::new();
     m.insert("robot".into(), config.robot.name().into());
     m.insert(
@@ -346,22 +363,18 @@ fn metadata(config: &RunConfig, sim: &Simulation) -> BTreeMap<String, String> {
         "generator".into(),
         format!("duplo-batch synth {GENERATOR_VERSION}"),
     );
-    m.insert(
-        "camera".into(),
+    let camera = if config.render {
         format!(
             "{}x{}@{}Hz",
             config.camera.width, config.camera.height, config.camera.rate_hz
-        ),
-    );
-    m.insert("status".into(), status_text(&sim.timeline.status));
+        )
+    } else {
+        "none".to_string()
+    };
+    m.insert("camera".into(), camera);
+    m.insert("status".into(), sim.timeline.status.name().into());
+    m.insert("reason".into(), sim.timeline.status.reason().into());
     m
-}
-
-fn status_text(status: &RunStatus) -> String {
-    match status {
-        RunStatus::Done => "done".into(),
-        RunStatus::Failed(d) => format!("failed: {d}"),
-    }
 }
 
 /// The QoS a publisher offers, as rosbag2 (Humble) records it in the channel metadata
@@ -471,7 +484,11 @@ pub fn write_recording(
         },
         seed: config.seed,
     };
-    let renderer = Renderer::new(&ws, &cam, &render_cfg)?;
+    let renderer = if config.render {
+        Some(Renderer::new(&ws, &cam, &render_cfg)?)
+    } else {
+        None
+    };
     let gripper = config.robot.gripper();
     let mut rec = PipelinedRecorder::spawn(
         Recorder::create(
@@ -514,7 +531,14 @@ pub fn write_recording(
         ],
     };
     rec.write(topics::TF_STATIC, t.start_ns, &statics)?;
-    progress.start(t.frames.len() as u64, "rendering");
+    progress.start(
+        t.frames.len() as u64,
+        if config.render {
+            "rendering"
+        } else {
+            "recording"
+        },
+    );
     let mut rendered: std::collections::VecDeque<RgbdFrame> = Default::default();
     let mut next_to_render = 0usize;
     for (t_ns, item) in merged_order(t) {
@@ -538,24 +562,26 @@ pub fn write_recording(
                 rec.write(topics::TF, t_ns, &tf)?;
             }
             Item::Frame(i) => {
-                if rendered.is_empty() {
-                    let end = (next_to_render + RENDER_BATCH).min(t.frames.len());
-                    let scenes: Vec<FrameScene> = t.frames[next_to_render..end]
-                        .iter()
-                        .map(|f| frame_scene(f, &config.spec, catalog, gripper))
-                        .collect();
-                    rendered.extend(renderer.render_many(&scenes, next_to_render as u64)?);
-                    next_to_render = end;
+                if let Some(renderer) = &renderer {
+                    if rendered.is_empty() {
+                        let end = (next_to_render + RENDER_BATCH).min(t.frames.len());
+                        let scenes: Vec<FrameScene> = t.frames[next_to_render..end]
+                            .iter()
+                            .map(|f| frame_scene(f, &config.spec, catalog, gripper))
+                            .collect();
+                        rendered.extend(renderer.render_many(&scenes, next_to_render as u64)?);
+                        next_to_render = end;
+                    }
+                    let Some(frame) = rendered.pop_front() else {
+                        return Err(SynthError::Config(format!("frame {i} was not rendered")));
+                    };
+                    let (color, depth) = rgbd_images(t_ns, frame);
+                    let info = camera_info(t_ns, &cam);
+                    rec.write(topics::COLOR, t_ns, &color)?;
+                    rec.write(topics::COLOR_INFO, t_ns, &info)?;
+                    rec.write(topics::DEPTH, t_ns, &depth)?;
+                    rec.write(topics::DEPTH_INFO, t_ns, &info)?;
                 }
-                let Some(frame) = rendered.pop_front() else {
-                    return Err(SynthError::Config(format!("frame {i} was not rendered")));
-                };
-                let (color, depth) = rgbd_images(t_ns, frame);
-                let info = camera_info(t_ns, &cam);
-                rec.write(topics::COLOR, t_ns, &color)?;
-                rec.write(topics::COLOR_INFO, t_ns, &info)?;
-                rec.write(topics::DEPTH, t_ns, &depth)?;
-                rec.write(topics::DEPTH_INFO, t_ns, &info)?;
                 rec.write(
                     topics::GT_BRICKS,
                     t_ns,
@@ -571,11 +597,11 @@ pub fn write_recording(
     progress.finish();
     Ok(RunSummary {
         path: path.to_path_buf(),
-        status: status_text(&t.status),
+        status: t.status.clone(),
         duration_s: (t.end_ns - t.start_ns) as f64 / 1e9,
         manipulation_s: t.manipulation_s,
         steps: sim.actions.len(),
-        frames: t.frames.len(),
+        frames: if config.render { t.frames.len() } else { 0 },
         joint_states: t.joints.len(),
         events: t.events.len(),
         faults: sim.faults.clone(),

@@ -71,6 +71,9 @@ pub struct RunConfig {
     pub plan: PlanConfig,
     /// zstd level of the recording's chunks (1: fastest; the fixtures use more).
     pub zstd_level: i32,
+    /// Render and record the camera (`false`, `--no-render`: the recording holds the motion,
+    /// events and truth, and no images).
+    pub render: bool,
 }
 
 impl RunConfig {
@@ -92,6 +95,7 @@ impl RunConfig {
             start_ns: DEFAULT_START_NS,
             plan: PlanConfig::default(),
             zstd_level: 1,
+            render: true,
         }
     }
 }
@@ -102,7 +106,8 @@ pub struct Simulation {
     pub report: PlanReport,
     pub layout: Layout,
     pub actions: Vec<Action>,
-    /// The faults injected (given and drawn), by step.
+    /// The faults injected (given and drawn), by step: only those whose step the run reached
+    /// (a run that fails early never injects the later ones).
     pub faults: Vec<Fault>,
     pub timeline: Timeline,
 }
@@ -181,6 +186,7 @@ pub fn simulate(config: &RunConfig) -> Result<Simulation, SynthError> {
         &brick_infos(&config.spec),
         &settings,
     )?;
+    let faults = injected(faults, &timeline);
     Ok(Simulation {
         report,
         layout,
@@ -188,6 +194,19 @@ pub fn simulate(config: &RunConfig) -> Result<Simulation, SynthError> {
         faults,
         timeline,
     })
+}
+
+/// Of the scheduled faults, those the run injected: the ones labelled on `/gt/fault`.
+fn injected(scheduled: Vec<Fault>, timeline: &Timeline) -> Vec<Fault> {
+    scheduled
+        .into_iter()
+        .filter(|f| {
+            timeline
+                .faults
+                .iter()
+                .any(|l| l.step as usize == f.step && l.mode == f.mode.name())
+        })
+        .collect()
 }
 
 /// Target body poses of every spec brick in `base` (for evaluation).
