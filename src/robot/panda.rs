@@ -125,10 +125,20 @@ pub fn fk_base_from_flange(q_rad: &PandaJoints) -> Isometry3<f64> {
 /// The geometric Jacobian of the point `flange_from_tcp` at `q_rad`: column i is
 /// `(z_i × (p_tcp − p_i), z_i)`, with z_i and p_i joint i's axis and origin in `base`.
 pub fn jacobian(q_rad: &PandaJoints, flange_from_tcp: &Isometry3<f64>) -> PandaJacobian {
-    let frames = fk_base_from_joint_frames(q_rad);
-    let base_from_tcp =
-        frames[6] * Isometry3::translation(0.0, 0.0, PANDA_FLANGE_D_M) * flange_from_tcp;
-    let p_tcp = base_from_tcp.translation.vector;
+    jacobian_of_frames(&fk_base_from_joint_frames(q_rad), flange_from_tcp)
+}
+
+/// `base_from_tcp` from the joint frames of [`fk_base_from_joint_frames`].
+fn tcp_of_frames(frames: &[Isometry3<f64>; 7], flange_from_tcp: &Isometry3<f64>) -> Isometry3<f64> {
+    frames[6] * Isometry3::translation(0.0, 0.0, PANDA_FLANGE_D_M) * flange_from_tcp
+}
+
+/// [`jacobian`] from the joint frames already computed for the same configuration.
+fn jacobian_of_frames(
+    frames: &[Isometry3<f64>; 7],
+    flange_from_tcp: &Isometry3<f64>,
+) -> PandaJacobian {
+    let p_tcp = tcp_of_frames(frames, flange_from_tcp).translation.vector;
     let mut jac = PandaJacobian::zeros();
     for (i, frame) in frames.iter().enumerate() {
         let z = frame.rotation * Vector3::z();
@@ -235,12 +245,13 @@ fn pushes_past_limit(q: &PandaJoints, i: usize, step: f64) -> bool {
 /// alone would throw that share away and stall).
 fn limited_step(
     q: &PandaJoints,
+    frames: &[Isometry3<f64>; 7],
     flange_from_tcp: &Isometry3<f64>,
     error: &Vector6<f64>,
     damping: f64,
     cfg: &PandaIkConfig,
 ) -> Option<PandaJoints> {
-    let mut jac = jacobian(q, flange_from_tcp);
+    let mut jac = jacobian_of_frames(frames, flange_from_tcp);
     for _ in 0..=7 {
         let dq = damped_step(&jac, error, damping, cfg.max_step_rad)?;
         let pinned: Vec<usize> = (0..7)
@@ -269,8 +280,9 @@ impl Panda {
         Ok(q)
     }
 
-    fn converged(&self, target: &Isometry3<f64>, q: &PandaJoints) -> bool {
-        let (dp, dr) = pose_distance(&self.base_from_tcp(q), target);
+    /// Whether `base_from_tcp` (the TCP at the current configuration) is on `target`.
+    fn converged(&self, target: &Isometry3<f64>, base_from_tcp: &Isometry3<f64>) -> bool {
+        let (dp, dr) = pose_distance(base_from_tcp, target);
         dp < self.ik_config.position_tolerance_m && dr < self.ik_config.orientation_tolerance_rad
     }
 
@@ -286,16 +298,21 @@ impl Panda {
             return Err(RobotError::NonFinitePose);
         }
         let cfg = &self.ik_config;
+        // One forward kinematics per iteration: the accepted trial's joint frames give the next
+        // Jacobian and its TCP the convergence test.
         let mut q = clamp_to_limits(seed_rad);
-        let mut error = pose_error_twist(base_from_tcp, &self.base_from_tcp(&q));
+        let mut frames = fk_base_from_joint_frames(&q);
+        let mut tcp = tcp_of_frames(&frames, &self.flange_from_tcp);
+        let mut error = pose_error_twist(base_from_tcp, &tcp);
         let mut damping = cfg.initial_damping;
         let mut iterations = 0;
         while iterations < cfg.max_iterations {
-            if self.converged(base_from_tcp, &q) {
+            if self.converged(base_from_tcp, &tcp) {
                 return Ok(q);
             }
             iterations += 1;
-            let Some(dq) = limited_step(&q, &self.flange_from_tcp, &error, damping, cfg) else {
+            let Some(dq) = limited_step(&q, &frames, &self.flange_from_tcp, &error, damping, cfg)
+            else {
                 break;
             };
             let mut trial = q;
@@ -303,10 +320,11 @@ impl Panda {
                 *t += d;
             }
             let trial = clamp_to_limits(&trial);
-            let trial_error = pose_error_twist(base_from_tcp, &self.base_from_tcp(&trial));
+            let trial_frames = fk_base_from_joint_frames(&trial);
+            let trial_tcp = tcp_of_frames(&trial_frames, &self.flange_from_tcp);
+            let trial_error = pose_error_twist(base_from_tcp, &trial_tcp);
             if trial_error.norm() < error.norm() {
-                q = trial;
-                error = trial_error;
+                (q, frames, tcp, error) = (trial, trial_frames, trial_tcp, trial_error);
                 damping = (damping * 0.3).max(MIN_DAMPING);
             } else {
                 damping *= 4.0;
@@ -315,11 +333,10 @@ impl Panda {
                 }
             }
         }
-        if self.converged(base_from_tcp, &q) {
+        if self.converged(base_from_tcp, &tcp) {
             return Ok(q);
         }
-        let (position_error_m, orientation_error_rad) =
-            pose_distance(&self.base_from_tcp(&q), base_from_tcp);
+        let (position_error_m, orientation_error_rad) = pose_distance(&tcp, base_from_tcp);
         Err(RobotError::IkNotConverged {
             robot: "panda",
             iterations,
