@@ -14,7 +14,7 @@ use duplo_batch::output::{self, ExportOptions, OutputError};
 use duplo_batch::plan::{self, GraspMode, PlanConfig, PlanReport, Stability};
 use duplo_batch::robot::RobotModel;
 use duplo_batch::synth::SynthError;
-use duplo_batch::synth::campaign::{CampaignConfig, CampaignStatus, run_campaign};
+use duplo_batch::synth::campaign::{CampaignConfig, CampaignStatus, check_runs, run_campaign};
 use duplo_batch::synth::fault::Fault;
 use duplo_batch::synth::layout::initial_from_yaml;
 use duplo_batch::synth::profile::{CampaignProfile, MotionProfile};
@@ -861,14 +861,7 @@ fn cmd_synth_campaign(
         count(CampaignStatus::Error),
         config.output.join("campaign.csv").display()
     );
-    // Every run has its row; a run that could not be made decides the exit code, bad input
-    // (an unreadable spec) first.
-    let errors: Vec<&SynthError> = runs.iter().filter_map(|r| r.error.as_ref()).collect();
-    Ok(if errors.iter().any(|e| e.is_bad_input()) {
-        ExitCode::from(2)
-    } else if errors.is_empty() {
-        ExitCode::SUCCESS
-    } else {
-        ExitCode::from(1)
-    })
+    // Every run has its row; runs that could not be made decide the exit code.
+    check_runs(&runs, &config.output.join("campaign.csv"))?;
+    Ok(ExitCode::SUCCESS)
 }

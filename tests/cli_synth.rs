@@ -256,6 +256,13 @@ fn an_infeasible_spec_is_a_campaign_row_and_the_other_runs_go_on() {
     ]);
     // An unreadable spec is bad input: exit 2, after every run has its row.
     assert_eq!(res.status.code(), Some(2), "{}", stderr(&res));
+    assert_eq!(
+        stderr(&res),
+        format!(
+            "error: 1 of 5 runs could not be made (status error in {})\n",
+            out.join("campaign.csv").display()
+        )
+    );
     let rows = manifest(&out);
     assert_eq!(rows[0], MANIFEST_HEADER);
     // The profile draws faults: a recorded run is done or failed.

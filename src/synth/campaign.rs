@@ -7,7 +7,8 @@
 //! A campaign never stops on one run: every spec gets one row of the manifest, written as soon
 //! as its run ends, whatever happened. The row's `status` is one word ([`CampaignStatus`]) and
 //! its `reason` says why a run is not `done`; `file` is empty where no recording was written.
-//! Only a missing structures folder stops a campaign, before any run.
+//! Only a missing structures folder stops a campaign, before any run; runs that could not be
+//! made are counted at the end ([`check_runs`]).
 
 use std::fs::File;
 use std::path::{Path, PathBuf};
@@ -365,6 +366,21 @@ pub fn run_campaign(
     Ok(runs)
 }
 
+/// `Ok` when every run of a finished campaign was made (done, failed or infeasible), else the
+/// error that says how many could not be, pointing at the manifest `manifest`.
+pub fn check_runs(runs: &[CampaignRun], manifest: &Path) -> Result<(), SynthError> {
+    let errors: Vec<&SynthError> = runs.iter().filter_map(|r| r.error.as_ref()).collect();
+    if errors.is_empty() {
+        return Ok(());
+    }
+    Err(SynthError::CampaignRuns {
+        errors: errors.len(),
+        runs: runs.len(),
+        manifest: manifest.to_path_buf(),
+        bad_input: errors.iter().any(|e| e.is_bad_input()),
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -389,6 +405,53 @@ mod tests {
                 "tier4/task_002"
             ]
         );
+    }
+
+    #[test]
+    fn runs_that_could_not_be_made_are_counted_bad_input_first() {
+        let row = |status, error: Option<SynthError>| CampaignRun {
+            file: None,
+            tier: 1,
+            spec: "a".into(),
+            seed: 0,
+            status,
+            reason: String::new(),
+            summary: None,
+            error,
+        };
+        let io = || SynthError::Io {
+            path: "out/tier1/a.mcap".into(),
+            message: "disk full".into(),
+        };
+        let manifest = Path::new("out/campaign.csv");
+        let made = [
+            row(CampaignStatus::Infeasible, None),
+            row(CampaignStatus::Failed, None),
+        ];
+        assert!(check_runs(&made, manifest).is_ok());
+        let err = check_runs(
+            &[
+                row(CampaignStatus::Error, Some(io())),
+                row(CampaignStatus::Done, None),
+            ],
+            manifest,
+        )
+        .unwrap_err();
+        assert!(!err.is_bad_input());
+        assert_eq!(
+            err.to_string(),
+            "1 of 2 runs could not be made (status error in out/campaign.csv)"
+        );
+        let spec = SynthError::Config("bad".into());
+        let err = check_runs(
+            &[
+                row(CampaignStatus::Error, Some(io())),
+                row(CampaignStatus::Error, Some(spec)),
+            ],
+            manifest,
+        )
+        .unwrap_err();
+        assert!(err.is_bad_input());
     }
 
     #[test]

@@ -39,6 +39,15 @@ pub enum SynthError {
     /// A folder that should hold specs does not exist.
     #[error("{}: no such folder", path.display())]
     MissingFolder { path: PathBuf },
+    /// Runs of a campaign that could not be made (each has its `error` row in the manifest);
+    /// bad input when one of them was an unreadable spec.
+    #[error("{errors} of {runs} runs could not be made (status error in {})", manifest.display())]
+    CampaignRuns {
+        errors: usize,
+        runs: usize,
+        manifest: PathBuf,
+        bad_input: bool,
+    },
     /// A spec file that is not a valid target spec (the spec error names the brick and field).
     #[error("{}: {cause}", path.display())]
     Spec { path: PathBuf, cause: SpecError },
@@ -58,6 +67,10 @@ impl SynthError {
                 | SynthError::Config(_)
                 | SynthError::MissingFolder { .. }
                 | SynthError::Spec { .. }
+                | SynthError::CampaignRuns {
+                    bad_input: true,
+                    ..
+                }
         )
     }
 }

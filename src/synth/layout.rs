@@ -328,6 +328,41 @@ fn reached_points(
     points
 }
 
+/// The staging area's corners (min, max) in the assembly-plate frame: `staging` cells from
+/// pick-plate cell `min_cell`.
+fn staging_corners(
+    assembly_from_pick: &Translation3<f64>,
+    min_cell: [i32; 2],
+    staging: [u32; 2],
+    pitch_m: f64,
+) -> ([f64; 2], [f64; 2]) {
+    let corner = |cell: [i32; 2]| {
+        let q = assembly_from_pick
+            * nalgebra::Point3::new(cell[0] as f64 * pitch_m, cell[1] as f64 * pitch_m, 0.0);
+        [q.x, q.y]
+    };
+    (
+        corner(min_cell),
+        corner([
+            min_cell[0] + staging[0] as i32,
+            min_cell[1] + staging[1] as i32,
+        ]),
+    )
+}
+
+/// Centre of the bounding box of `points` (x, y in the plate frame) in `base`.
+fn bounding_centre_m(base_from_plate: &Isometry3<f64>, points: &[[f64; 2]]) -> [f64; 2] {
+    let (mut lo, mut hi) = ([f64::MAX; 2], [f64::MIN; 2]);
+    for q in points {
+        let b = base_from_plate * nalgebra::Point3::new(q[0], q[1], 0.0);
+        for (a, v) in [b.x, b.y].into_iter().enumerate() {
+            lo[a] = lo[a].min(v);
+            hi[a] = hi[a].max(v);
+        }
+    }
+    [0, 1].map(|a| (lo[a] + hi[a]) / 2.0)
+}
+
 fn pose_in_plate(centre: [f64; 2], z: f64, yaw_rad: f64) -> Isometry3<f64> {
     Isometry3::from_parts(
         Translation3::new(centre[0], centre[1], z),
@@ -406,20 +441,8 @@ pub fn layout<R: Rng>(
         (pick_studs[0] - staging[0]) as i32 / 2,
         loose_cells[1] as i32,
     ];
-    let staging_in_assembly = (staging != [0, 0]).then(|| {
-        let corner = |cell: [i32; 2]| {
-            let q = assembly_from_pick
-                * nalgebra::Point3::new(cell[0] as f64 * p, cell[1] as f64 * p, 0.0);
-            [q.x, q.y]
-        };
-        (
-            corner(staging_min_cell),
-            corner([
-                staging_min_cell[0] + staging[0] as i32,
-                staging_min_cell[1] + staging[1] as i32,
-            ]),
-        )
-    });
+    let staging_in_assembly = (staging != [0, 0])
+        .then(|| staging_corners(&assembly_from_pick, staging_min_cell, staging, p));
     let points = reached_points(spec, &loose, staging_in_assembly);
     let base_from_assembly_plate = place_base(
         &points,
@@ -428,15 +451,7 @@ pub fn layout<R: Rng>(
         REACH_BAND_M,
         PLATE_THICKNESS_M,
     );
-    let (mut lo_all, mut hi_all) = ([f64::MAX; 2], [f64::MIN; 2]);
-    for q in &points {
-        let b = base_from_assembly_plate * nalgebra::Point3::new(q[0], q[1], 0.0);
-        for (a, v) in [b.x, b.y].into_iter().enumerate() {
-            lo_all[a] = lo_all[a].min(v);
-            hi_all[a] = hi_all[a].max(v);
-        }
-    }
-    let workspace_centre_m = [0, 1].map(|a| (lo_all[a] + hi_all[a]) / 2.0);
+    let workspace_centre_m = bounding_centre_m(&base_from_assembly_plate, &points);
     let base_from_pick_plate = base_from_assembly_plate
         * Isometry3::from_parts(assembly_from_pick, UnitQuaternion::identity());
     let initial = loose
