@@ -191,6 +191,10 @@ pub struct SynthArgs {
     /// zstd level of the chunks (1 to 22; 1 is fastest, higher levels make smaller files).
     #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(i32).range(1..=22))]
     pub zstd_level: i32,
+    /// Simulate and record the motion, events and truth without rendering the camera (no
+    /// images in the recording).
+    #[arg(long)]
+    pub no_render: bool,
     /// Output MCAP file. Default: out/<spec name>.mcap.
     #[arg(short, long, value_name = "FILE")]
     pub output: Option<PathBuf>,
@@ -208,8 +212,8 @@ pub struct CampaignArgs {
     /// Runs per tier: the first N structures of each tier folder (1 to 10000).
     #[arg(long, default_value_t = 5, value_parser = clap::value_parser!(u64).range(1..=10_000))]
     pub per_tier: u64,
-    /// Folder with tier1..tier4 of target specs. Default: the tier structures embedded in the
-    /// binary (`datasets/structures`).
+    /// Folder with tier1..tier4 of target specs. Default: the shipped tier structures
+    /// (datasets/structures/tier1..4, built into the binary).
     #[arg(long, value_name = "DIR")]
     pub structures: Option<PathBuf>,
     #[command(flatten)]
@@ -217,6 +221,13 @@ pub struct CampaignArgs {
     /// Seed of the first run; run k gets seed + k (any 64-bit unsigned integer).
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
+    /// Each run stops (FAILED, timeout) at this time, in seconds of run time (above 0, at most
+    /// 86400).
+    #[arg(long, default_value_t = 200.0, value_parser = seconds)]
+    pub time_limit: f64,
+    /// Record the runs without rendering the camera (no images in the recordings).
+    #[arg(long)]
+    pub no_render: bool,
     /// Output folder (created if missing): tierK/<spec>.mcap and campaign.csv.
     #[arg(short, long, value_name = "DIR")]
     pub output: PathBuf,

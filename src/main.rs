@@ -18,10 +18,10 @@ use duplo_batch::output::atomic::write_atomically;
 use duplo_batch::output::{self, ExportOptions};
 use duplo_batch::plan::{self, Status, folder::plan_folder};
 use duplo_batch::progress::Bar;
-use duplo_batch::synth::campaign::{CampaignConfig, run_campaign};
+use duplo_batch::synth::campaign::{CampaignConfig, CampaignStatus, check_runs, run_campaign};
 use duplo_batch::synth::fault::Fault;
 use duplo_batch::synth::layout::initial_from_yaml;
-use duplo_batch::synth::recording::{RunSummary, synthesize};
+use duplo_batch::synth::recording::synthesize;
 use duplo_batch::synth::run::RunConfig;
 
 /// Write to stdout; a reader that went away (`| head`) ends the program quietly, as `cat` does.
@@ -265,6 +265,7 @@ fn synth_config(args: &SynthArgs, catalog: &Catalog) -> Result<RunConfig, Failur
     config.tier = args.tier;
     config.time_limit_s = args.time_limit;
     config.zstd_level = args.zstd_level;
+    config.render = !args.no_render;
     config.plan.max_unit = args.max_unit as usize;
     config.faults = args
         .faults
@@ -286,27 +287,6 @@ fn synth_config(args: &SynthArgs, catalog: &Catalog) -> Result<RunConfig, Failur
     Ok(config)
 }
 
-fn summary_line(s: &RunSummary) -> String {
-    let faults: Vec<String> = s
-        .faults
-        .iter()
-        .map(|f| format!("{}@{}:{}", f.mode, f.step, f.magnitude))
-        .collect();
-    format!(
-        "{}: {} steps, {:.1} s ({:.1} s manipulation), {} frames, {} joint states, {} events, faults [{}], {:.1} MB -> {}",
-        s.status,
-        s.steps,
-        s.duration_s,
-        s.manipulation_s,
-        s.frames,
-        s.joint_states,
-        s.events,
-        faults.join(", "),
-        s.bytes as f64 / 1e6,
-        s.path.display()
-    )
-}
-
 fn cmd_synth(args: &SynthArgs) -> Result<ExitCode, Failure> {
     let catalog = &read_catalog(args.catalog.catalog.as_deref())?;
     let quiet = args.quiet.quiet;
@@ -322,7 +302,7 @@ fn cmd_synth(args: &SynthArgs) -> Result<ExitCode, Failure> {
     let started = std::time::Instant::now();
     let summary = synthesize(&config, catalog, &output, &Bar::new(quiet, "frames"))?;
     let wall_s = started.elapsed().as_secs_f64();
-    sayln!("{} ({:.1} s to write)", summary_line(&summary), wall_s);
+    sayln!("{summary} ({wall_s:.1} s to write)");
     // Read it back: what any consumer of the recording sees.
     let recording = ingest::open(&output, &OpenOptions { strict: true })?;
     say!("{}", InspectReport::of(&recording).to_text());
@@ -333,18 +313,14 @@ fn cmd_synth_campaign(args: &CampaignArgs) -> Result<ExitCode, Failure> {
     let catalog = &read_catalog(args.catalog.catalog.as_deref())?;
     let quiet = args.quiet.quiet;
     let config = CampaignConfig {
-        profile: args.profile.profile(),
         per_tier: args.per_tier as usize,
-        structures: args
-            .structures
-            .clone()
-            .unwrap_or_else(|| PathBuf::from("datasets/structures")),
-        output: args.output.clone(),
+        structures: args.structures.clone(),
         camera: args.camera.settings(),
         seed: args.seed,
+        time_limit_s: args.time_limit,
+        render: !args.no_render,
+        ..CampaignConfig::new(args.profile.profile(), args.output.clone())
     };
-    std::fs::create_dir_all(&config.output)
-        .with_context(|| format!("{}: cannot create", config.output.display()))?;
     let bar = Bar::new(quiet, "frames");
     let announce = |k: usize, n: usize, name: &str| {
         if !quiet {
@@ -353,13 +329,28 @@ fn cmd_synth_campaign(args: &CampaignArgs) -> Result<ExitCode, Failure> {
     };
     let runs = run_campaign(&config, catalog, &announce, &bar)?;
     for r in &runs {
-        sayln!("tier{} {:<14} {}", r.tier, r.spec, summary_line(&r.summary));
+        match &r.summary {
+            Some(summary) => sayln!("tier{} {:<14} {summary}", r.tier, r.spec),
+            None => sayln!(
+                "tier{} {:<14} {}: {}",
+                r.tier,
+                r.spec,
+                r.status.name(),
+                r.reason
+            ),
+        }
     }
+    let count = |status: CampaignStatus| runs.iter().filter(|r| r.status == status).count();
     sayln!(
-        "{} runs ({} done) -> {}",
+        "{} runs ({} done, {} failed, {} infeasible, {} error) -> {}",
         runs.len(),
-        runs.iter().filter(|r| r.summary.status == "done").count(),
+        count(CampaignStatus::Done),
+        count(CampaignStatus::Failed),
+        count(CampaignStatus::Infeasible),
+        count(CampaignStatus::Error),
         config.output.join("campaign.csv").display()
     );
+    // Every run has its row; runs that could not be made decide the exit code.
+    check_runs(&runs, &config.output.join("campaign.csv"))?;
     Ok(ExitCode::SUCCESS)
 }
