@@ -60,7 +60,8 @@ pub const UR5_JOINT_NAMES: [&str; 6] = [
 ];
 
 /// ±360° on every joint (UR5 CB3 user manual, technical specifications) but the elbow, ±180°
-/// as `ur_description` limits it: past ±π the forearm would have to pass through the upper arm
+/// as `ur_description` limits it (`config/ur5/joint_limits.yaml` of
+/// UniversalRobots/Universal_Robots_ROS2_Description): past ±π the forearm would have to pass through the upper arm
 /// (the shoulder lift joint is in the way), so the elbow never changes branch by folding.
 pub const UR5_JOINT_LIMITS_RAD: [JointLimit; 6] = [
     JointLimit::new(-TAU, TAU),
