@@ -6,14 +6,8 @@
 mod common;
 
 use clap::CommandFactory;
-use common::{run, stderr, stdout};
+use common::{run, stderr, stdout, write_file as write};
 use duplo_batch::cli::Cli;
-
-fn write(dir: &std::path::Path, name: &str, bytes: &[u8]) -> String {
-    let path = dir.join(name);
-    std::fs::write(&path, bytes).unwrap();
-    path.display().to_string()
-}
 
 /// No `: `-separated part of a message is said twice.
 fn assert_said_once(message: &str) {

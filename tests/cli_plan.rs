@@ -2,15 +2,7 @@
 //! codes, the JSON contract, one-line errors naming brick and field, folder summaries.
 
 mod common;
-use common::{run, stderr, stdout};
-
-use std::path::Path;
-
-fn write(dir: &Path, name: &str, text: &str) -> String {
-    let path = dir.join(name);
-    std::fs::write(&path, text).unwrap();
-    path.display().to_string()
-}
+use common::{run, stderr, stdout, write_file as write};
 
 #[test]
 fn default_plan_is_the_reference_structure_with_one_unit() {

@@ -12,7 +12,6 @@
 mod common;
 
 use std::path::Path;
-use std::process::Command;
 
 use duplo_batch::ingest::{self, OpenOptions, ReadFilter, Recording};
 use duplo_batch::msg::{
@@ -21,19 +20,11 @@ use duplo_batch::msg::{
 use serde_json::Value;
 
 fn write_with_mcap_ros2(path: &Path, compression: &str) -> Value {
-    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/interop/write_mcap_ros2.py");
-    let out = Command::new(common::python("mcap, mcap_ros2.writer, numpy"))
-        .arg(script)
-        .arg(path)
-        .arg(compression)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "peer script failed: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    serde_json::from_slice(&out.stdout).unwrap()
+    common::peer_json(
+        "mcap, mcap_ros2.writer, numpy",
+        "interop/write_mcap_ros2.py",
+        &[path.as_os_str(), compression.as_ref()],
+    )
 }
 
 fn u64s(v: &Value) -> Vec<u64> {

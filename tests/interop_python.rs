@@ -18,18 +18,7 @@ use serde_json::Value;
 use sha2::{Digest, Sha256};
 
 fn write_with_peers(dir: &Path) -> Value {
-    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/interop/write_recordings.py");
-    let out = Command::new(common::python("rosbags, mcap"))
-        .arg(script)
-        .arg(dir)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "peer script failed: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    serde_json::from_slice(&out.stdout).unwrap()
+    common::peer_json("rosbags, mcap", "interop/write_recordings.py", &[dir])
 }
 
 #[test]

@@ -14,7 +14,6 @@ use common::external;
 use std::collections::BTreeMap;
 use std::io::{Cursor, Read, Write};
 use std::path::Path;
-use std::process::Command;
 
 use duplo_batch::ingest::{self, OpenOptions, ReadFilter, Recording};
 use mcap::{Compression, WriteOptions};
@@ -243,19 +242,9 @@ fn yields(chunk: &OneChunk, prefixes: &[usize]) -> Vec<usize> {
         &chunk.bytes[chunk.data_at..chunk.data_at + chunk.data_len],
     )
     .unwrap();
-    let out = Command::new(common::python("zstandard, lz4.frame, bz2"))
-        .arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/peers/prefix_yield.py"))
-        .arg(&chunk.compression)
-        .arg(&data)
-        .args(prefixes.iter().map(|p| p.to_string()))
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    serde_json::from_slice(&out.stdout).unwrap()
+    let mut args = vec![chunk.compression.clone(), data.display().to_string()];
+    args.extend(prefixes.iter().map(|p| p.to_string()));
+    common::peer_json("zstandard, lz4.frame, bz2", "peers/prefix_yield.py", &args)
 }
 
 /// What a cut at file byte `cut` must keep: the end of the last whole record inside the

@@ -196,3 +196,34 @@ pub fn stdout(o: &std::process::Output) -> String {
 pub fn stderr(o: &std::process::Output) -> String {
     String::from_utf8(o.stderr.clone()).expect("utf-8 stderr")
 }
+
+/// Runs the peer script `tests/<script>` under [`python`] (checked to import `modules`) with
+/// `args` and parses the JSON it prints; a failing script fails the test with its stderr.
+pub fn peer_json<T: serde::de::DeserializeOwned, S: AsRef<std::ffi::OsStr>>(
+    modules: &str,
+    script: &str,
+    args: &[S],
+) -> T {
+    let script = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests")
+        .join(script);
+    let out = Command::new(python(modules))
+        .arg(&script)
+        .args(args)
+        .output()
+        .expect("the peer runs");
+    assert!(
+        out.status.success(),
+        "{} failed: {}",
+        script.display(),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).expect("the peer prints JSON")
+}
+
+/// Writes `bytes` to `dir/name` and returns the path as text (for command lines).
+pub fn write_file(dir: &Path, name: &str, bytes: impl AsRef<[u8]>) -> String {
+    let path = dir.join(name);
+    std::fs::write(&path, bytes).expect("write a test file");
+    path.display().to_string()
+}
