@@ -1,7 +1,7 @@
 //! `duplo-batch inspect` run as the real binary on recordings from `../shared/external/`.
 
 mod common;
-use common::{external, stderr};
+use common::{N, external, good_mcap, stderr};
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -162,41 +162,6 @@ fn json_of_a_ros1_bag_with_lz4_chunks() {
 
 // ---- `inspect --strict` reads every chunk ----
 
-const N: u64 = 200;
-
-/// An MCAP of 200 messages on `/a` and `/b` in uncompressed (or zstd) chunks of about 2 kB,
-/// with a summary; its bytes and chunk indexes.
-fn chunked_mcap(
-    compression: Option<mcap::Compression>,
-) -> (Vec<u8>, Vec<mcap::records::ChunkIndex>) {
-    let mut w = mcap::WriteOptions::new()
-        .compression(compression)
-        .chunk_size(Some(2048))
-        .profile("ros2")
-        .create(std::io::Cursor::new(Vec::new()))
-        .unwrap();
-    let schema = w
-        .add_schema("std_msgs/msg/String", "ros2msg", b"string data")
-        .unwrap();
-    let a = w
-        .add_channel(schema, "/a", "cdr", &Default::default())
-        .unwrap();
-    let b = w
-        .add_channel(schema, "/b", "cdr", &Default::default())
-        .unwrap();
-    for i in 0..N {
-        let header = mcap::records::MessageHeader {
-            channel_id: if i % 2 == 0 { a } else { b },
-            sequence: i as u32,
-            log_time: 1_000 + i * 10,
-            publish_time: 1_000 + i * 10,
-        };
-        w.write_to_known_channel(&header, &[i as u8; 64]).unwrap();
-    }
-    let chunks = w.finish().unwrap().chunk_indexes.clone();
-    (w.into_inner().into_inner(), chunks)
-}
-
 /// Where the records of the chunk record at `chunk` start (the compression name is `name`).
 fn records_at(chunk: u64, name: &str) -> usize {
     chunk as usize + 9 + 8 + 8 + 8 + 4 + 4 + name.len() + 8
@@ -210,7 +175,7 @@ fn write(dir: &tempfile::TempDir, name: &str, bytes: &[u8]) -> PathBuf {
 
 #[test]
 fn strict_finds_a_chunk_whose_crc_does_not_match() {
-    let (mut bytes, chunks) = chunked_mcap(None);
+    let (mut bytes, chunks) = good_mcap(None);
     let c = &chunks[2];
     let end = (c.chunk_start_offset + c.chunk_length) as usize;
     bytes[end - 10] ^= 0xff;
@@ -238,7 +203,7 @@ fn strict_finds_a_chunk_whose_crc_does_not_match() {
 
 #[test]
 fn strict_finds_a_chunk_that_does_not_decompress_to_its_size() {
-    let (mut bytes, chunks) = chunked_mcap(Some(mcap::Compression::Zstd));
+    let (mut bytes, chunks) = good_mcap(Some(mcap::Compression::Zstd));
     let c = &chunks[1];
     let at = c.chunk_start_offset as usize + 9 + 16;
     let size = u64::from_le_bytes(bytes[at..at + 8].try_into().unwrap());
@@ -262,7 +227,7 @@ fn strict_finds_a_chunk_that_does_not_decompress_to_its_size() {
 #[test]
 fn strict_finds_counts_that_differ_from_the_index() {
     // The first message of the first chunk moved from /a to /b; its CRC is dropped (0: none).
-    let (mut bytes, chunks) = chunked_mcap(None);
+    let (mut bytes, chunks) = good_mcap(None);
     let c = &chunks[0];
     let crc_at = c.chunk_start_offset as usize + 9 + 24;
     bytes[crc_at..crc_at + 4].copy_from_slice(&0u32.to_le_bytes());

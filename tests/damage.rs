@@ -3,7 +3,7 @@
 //! message before the damage is still read.
 
 mod common;
-use common::external;
+use common::{N, external, good_mcap, payload};
 
 use std::collections::BTreeMap;
 use std::io::Cursor;
@@ -13,54 +13,6 @@ use duplo_batch::ingest::mcap_reader::RecordStream;
 use duplo_batch::ingest::{self, IngestError, OpenOptions, RawMessage, ReadFilter, Recording};
 use mcap::records::MessageHeader;
 use mcap::{Compression, WriteOptions};
-
-const N: u64 = 200;
-
-/// A good MCAP: 200 messages of 64 bytes on two channels, small chunks, an attachment and a
-/// metadata record. Returns the bytes and the chunk indexes the writer made.
-fn good_mcap(compression: Option<Compression>) -> (Vec<u8>, Vec<mcap::records::ChunkIndex>) {
-    let options = WriteOptions::new()
-        .compression(compression)
-        .chunk_size(Some(2048))
-        .profile("ros2");
-    let mut w = options.create(Cursor::new(Vec::new())).unwrap();
-    let schema = w
-        .add_schema("std_msgs/msg/String", "ros2msg", b"string data")
-        .unwrap();
-    let a = w
-        .add_channel(schema, "/a", "cdr", &BTreeMap::new())
-        .unwrap();
-    let b = w
-        .add_channel(schema, "/b", "cdr", &BTreeMap::new())
-        .unwrap();
-    for i in 0..N {
-        let header = MessageHeader {
-            channel_id: if i % 2 == 0 { a } else { b },
-            sequence: i as u32,
-            log_time: 1_000 + i * 10,
-            publish_time: 1_000 + i * 10,
-        };
-        w.write_to_known_channel(&header, &payload(i)).unwrap();
-    }
-    w.attach(&mcap::Attachment {
-        log_time: 5,
-        create_time: 6,
-        name: "target.yaml".into(),
-        media_type: "application/yaml".into(),
-        data: b"blocks: []\n".as_slice().into(),
-    })
-    .unwrap();
-    let summary = w.finish().unwrap();
-    let chunks = summary.chunk_indexes.clone();
-    drop(summary);
-    (w.into_inner().into_inner(), chunks)
-}
-
-fn payload(i: u64) -> Vec<u8> {
-    (0..64)
-        .map(|k| (i as u8).wrapping_mul(7).wrapping_add(k))
-        .collect()
-}
 
 fn write_temp(dir: &tempfile::TempDir, name: &str, bytes: &[u8]) -> PathBuf {
     let p = dir.path().join(name);

@@ -57,14 +57,6 @@ struct Entry {
     msg: Msg,
 }
 
-fn header(t: i64, frame: &str) -> Header {
-    Header {
-        stamp_nanos: t,
-        frame_id: frame.into(),
-        seq: None,
-    }
-}
-
 fn rgb_image(t: i64, k: u32) -> Image {
     let mut data = Vec::with_capacity((W * H * 3) as usize);
     for y in 0..H {
@@ -73,7 +65,7 @@ fn rgb_image(t: i64, k: u32) -> Image {
         }
     }
     Image {
-        header: header(t, CAMERA_FRAME),
+        header: Header::new(t, CAMERA_FRAME),
         height: H,
         width: W,
         encoding: "rgb8".into(),
@@ -88,7 +80,7 @@ fn depth_image(t: i64, k: u32) -> Image {
         .flat_map(|i| ((500 + i + k) as u16).to_le_bytes())
         .collect();
     Image {
-        header: header(t, CAMERA_FRAME),
+        header: Header::new(t, CAMERA_FRAME),
         height: H,
         width: W,
         encoding: "16UC1".into(),
@@ -100,7 +92,7 @@ fn depth_image(t: i64, k: u32) -> Image {
 
 fn camera_info(t: i64) -> CameraInfo {
     CameraInfo {
-        header: header(t, CAMERA_FRAME),
+        header: Header::new(t, CAMERA_FRAME),
         height: H,
         width: W,
         distortion_model: "plumb_bob".into(),
@@ -125,7 +117,7 @@ fn camera_info(t: i64) -> CameraInfo {
 fn joints(t: i64, k: u32) -> JointState {
     let s = f64::from(k) * 0.01;
     JointState {
-        header: header(t, ""),
+        header: Header::new(t, ""),
         name: UR5_JOINT_NAMES
             .iter()
             .chain(GripperModel::Robotiq2F85.joint_names())
@@ -140,7 +132,7 @@ fn joints(t: i64, k: u32) -> JointState {
 fn transform(t: i64, parent: &str, child: &str, z: f64, qz: f64) -> TransformStamped {
     let qw = (1.0 - qz * qz).sqrt();
     TransformStamped {
-        header: header(t, parent),
+        header: Header::new(t, parent),
         child_frame_id: child.into(),
         translation: [0.1, -0.25, z],
         rotation: [0.0, 0.0, qz, qw],
@@ -230,7 +222,7 @@ fn entries() -> Vec<Entry> {
         topic: "/gt/bricks",
         log_time_ns: tg,
         msg: Msg::Bricks(BrickStateArray {
-            header: header(tg, "base"),
+            header: Header::new(tg, "base"),
             bricks: vec![
                 brick("b1", 0.0096, BrickState::ATTACHED_ASSEMBLY),
                 brick("b2", 0.12, BrickState::ATTACHED_GRIPPER),

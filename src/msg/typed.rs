@@ -162,6 +162,17 @@ pub struct Header {
     pub seq: Option<u32>,
 }
 
+impl Header {
+    /// A ROS 2 header: a stamp in ns since the Unix epoch and a frame.
+    pub fn new(stamp_nanos: i64, frame_id: &str) -> Header {
+        Header {
+            stamp_nanos,
+            frame_id: frame_id.to_string(),
+            seq: None,
+        }
+    }
+}
+
 /// `sensor_msgs/Image`: raw pixels, rows `step` bytes apart.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct Image {

@@ -204,14 +204,6 @@ fn frame_scene(
     }
 }
 
-fn header(t_ns: i64, frame_id: &str) -> Header {
-    Header {
-        stamp_nanos: t_ns,
-        frame_id: frame_id.to_string(),
-        seq: None,
-    }
-}
-
 fn pose_of(p: &Isometry3<f64>) -> Pose {
     let q = p.rotation.coords;
     Pose {
@@ -223,7 +215,7 @@ fn pose_of(p: &Isometry3<f64>) -> Pose {
 fn transform(t_ns: i64, parent: &str, child: &str, p: &Isometry3<f64>) -> TransformStamped {
     let pose = pose_of(p);
     TransformStamped {
-        header: header(t_ns, parent),
+        header: Header::new(t_ns, parent),
         child_frame_id: child.to_string(),
         translation: pose.position,
         rotation: pose.orientation,
@@ -232,7 +224,7 @@ fn transform(t_ns: i64, parent: &str, child: &str, p: &Isometry3<f64>) -> Transf
 
 fn camera_info(t_ns: i64, cam: &CameraModel) -> CameraInfo {
     CameraInfo {
-        header: header(t_ns, frames::CAMERA),
+        header: Header::new(t_ns, frames::CAMERA),
         height: cam.height,
         width: cam.width,
         distortion_model: cam.distortion_model().to_string(),
@@ -257,7 +249,7 @@ fn rgbd_images(t_ns: i64, f: RgbdFrame) -> (Image, Image) {
     let depth: Vec<u8> = f.depth_mm.iter().flat_map(|d| d.to_le_bytes()).collect();
     (
         Image {
-            header: header(t_ns, frames::CAMERA),
+            header: Header::new(t_ns, frames::CAMERA),
             height: f.height,
             width: f.width,
             encoding: "rgb8".into(),
@@ -266,7 +258,7 @@ fn rgbd_images(t_ns: i64, f: RgbdFrame) -> (Image, Image) {
             data: f.rgb,
         },
         Image {
-            header: header(t_ns, frames::CAMERA),
+            header: Header::new(t_ns, frames::CAMERA),
             height: f.height,
             width: f.width,
             encoding: "16UC1".into(),
@@ -290,7 +282,7 @@ fn joint_state(row: &JointRow, prev: Option<&JointRow>, names: &[String]) -> Joi
         None => vec![0.0; row.position.len()],
     };
     JointState {
-        header: header(row.t_ns, ""),
+        header: Header::new(row.t_ns, ""),
         name: names.to_vec(),
         position: row.position.clone(),
         velocity,
@@ -300,7 +292,7 @@ fn joint_state(row: &JointRow, prev: Option<&JointRow>, names: &[String]) -> Joi
 
 fn gt_bricks(frame: &FrameRow, spec: &TargetSpec) -> BrickStateArray {
     BrickStateArray {
-        header: header(frame.t_ns, frames::BASE),
+        header: Header::new(frame.t_ns, frames::BASE),
         bricks: frame
             .bricks
             .iter()
