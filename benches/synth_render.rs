@@ -1,5 +1,5 @@
 //! Synth rendering cost at 640x480 on a realistic scene (two plates with 400 studs, 16 bricks,
-//! a Robotiq 2F-85), with specular and the default depth noise (`cargo bench --bench
+//! a UR5 arm with a Robotiq 2F-85), with specular and the default depth noise (`cargo bench --bench
 //! synth_render`):
 //! - `synth_render/static_cache`: `Renderer::new`, drawing the workspace once;
 //! - `synth_render/frame`: one frame over the cached static scene (what a recording pays per

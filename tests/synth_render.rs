@@ -1,16 +1,20 @@
 //! The synth renderer against the pinhole model and the depth-noise model: projection and
 //! depth of a known brick, colours and occlusion, the D435-like noise (σ ∝ z², edges, steep
-//! faces, determinism), the gripper's fingers, batch = sequential, and bad input as errors.
+//! faces, determinism), the gripper's fingers, the arm's links where forward kinematics puts
+//! them and hiding the bricks behind them, smooth shading of curved links, batch = sequential,
+//! and bad input as errors.
 
-use duplo_batch::robot::GripperModel;
+use duplo_batch::model::camera::{CameraError, PinholeCamera};
+use duplo_batch::model::pose::tool_down_pose;
+use duplo_batch::robot::body::{self, Shape};
+use duplo_batch::robot::{GripperModel, RobotModel};
 use duplo_batch::synth::camera::CameraModel;
-use duplo_batch::synth::render::mesh::gripper_dims;
 use duplo_batch::synth::render::{
     BACKGROUND_RGB, DepthNoise, RenderConfig, RenderError, RgbdFrame, render_frame, render_frames,
 };
 use duplo_batch::synth::scene::{
-    BrickView, DUPLO_BRICK_HEIGHT_M, FrameScene, Glare, GripperView, Workspace, base_from_tcp_down,
-    colors, duplo_brick,
+    ArmView, BrickView, DUPLO_BRICK_HEIGHT_M, FrameScene, Glare, GripperView, Workspace, colors,
+    duplo_brick,
 };
 use nalgebra::{Isometry3, Point3};
 
@@ -39,8 +43,9 @@ fn clean() -> RenderConfig {
 /// Pixel coordinates and optical z of a base point, by the pinhole formula.
 fn pinhole(cam: &CameraModel, point: [f64; 3]) -> (usize, usize, f64) {
     let p = cam.base_from_optical.inverse() * Point3::from(point);
-    let u = cam.fx * p.x / p.z + cam.cx;
-    let v = cam.fy * p.y / p.z + cam.cy;
+    let k = &cam.intrinsics;
+    let u = k.fx * p.x / p.z + k.cx;
+    let v = k.fy * p.y / p.z + k.cy;
     (u.round() as usize, v.round() as usize, p.z)
 }
 
@@ -81,6 +86,7 @@ fn brick_on_table(studs: [u32; 2], rgb: [u8; 3], x: f64, y: f64, z_bottom: f64) 
 fn scene_of(bricks: Vec<BrickView>) -> FrameScene {
     FrameScene {
         bricks,
+        arm: None,
         gripper: None,
         glare: Vec::new(),
     }
@@ -305,9 +311,9 @@ fn gripper_fingers_stand_at_plus_minus_half_the_opening_along_tcp_y() {
     // A side view along −x, level with the TCP, so both fingers and the gap are seen.
     let cam = camera([0.75, 0.0, 0.2], [0.15, 0.0, 0.2], 640, 480);
     for model in [GripperModel::Robotiq2F85, GripperModel::PandaHand] {
-        let dims = gripper_dims(model);
+        let dims = model.dims();
         let opening_m = 0.05;
-        let base_from_tcp = base_from_tcp_down([0.15, 0.0, 0.2], 0.0);
+        let base_from_tcp = tool_down_pose([0.15, 0.0, 0.2], 0.0);
         let scene = FrameScene {
             gripper: Some(GripperView {
                 model,
@@ -390,13 +396,16 @@ fn bad_input_is_an_error_not_a_panic() {
         (u32::MAX, u32::MAX),
     ] {
         let cam = CameraModel {
-            width,
-            height,
+            intrinsics: PinholeCamera {
+                width,
+                height,
+                ..good.intrinsics
+            },
             ..good.clone()
         };
         assert!(matches!(
             render_frame(&ws, &cam, &scene, &cfg, 0),
-            Err(RenderError::ImageSize { .. })
+            Err(RenderError::Camera(CameraError::ImageSize { .. }))
         ));
     }
     let nan_cam = CameraModel {
@@ -405,10 +414,13 @@ fn bad_input_is_an_error_not_a_panic() {
     };
     assert!(matches!(
         render_frame(&ws, &nan_cam, &scene, &cfg, 0),
-        Err(RenderError::BadPose { .. })
+        Err(RenderError::Camera(CameraError::BadPose { .. }))
     ));
     let inf_fx = CameraModel {
-        fx: f64::INFINITY,
+        intrinsics: PinholeCamera {
+            fx: f64::INFINITY,
+            ..good.intrinsics
+        },
         ..good.clone()
     };
     assert!(render_frame(&ws, &inf_fx, &scene, &cfg, 0).is_err());
@@ -442,6 +454,16 @@ fn bad_input_is_an_error_not_a_panic() {
         render_frame(&ws, &good, &wide, &cfg, 0),
         Err(RenderError::BadOpening { .. })
     ));
+    for q_rad in [vec![0.0; 5], vec![f64::NAN; 6]] {
+        let mut bad_arm = scene.clone();
+        if let Some(arm) = bad_arm.arm.as_mut() {
+            arm.q_rad = q_rad;
+        }
+        assert!(matches!(
+            render_frame(&ws, &good, &bad_arm, &cfg, 0),
+            Err(RenderError::Arm(_))
+        ));
+    }
     let mut glare = scene.clone();
     glare.glare.push(Glare {
         base_point_m: [0.4, 0.0, 0.0],
@@ -468,4 +490,248 @@ fn bad_input_is_an_error_not_a_panic() {
         render_frames(&ws, &good, &[scene.clone(), scene], &cfg, u64::MAX),
         Err(RenderError::FrameIndexOverflow { .. })
     ));
+}
+
+/// Whether `rgb` is `base` under some shading in [ambient, full light] (each channel the same
+/// fraction of the base colour, within 2 grey levels).
+fn is_shade_of(rgb: [u8; 3], base: [u8; 3]) -> bool {
+    let ratio = |k: usize| f64::from(rgb[k]) / f64::from(base[k]);
+    let s = (ratio(0) + ratio(1) + ratio(2)) / 3.0;
+    (0.34..=1.01).contains(&s)
+        && (0..3).all(|k| (f64::from(rgb[k]) - s * f64::from(base[k])).abs() <= 2.0)
+}
+
+/// A solid of the arm with the axis of a cylinder or capsule: its link frame in `base`, radius
+/// and end points (link frame).
+struct Round {
+    base_from_link: Isometry3<f64>,
+    radius_m: f64,
+    ends: [[f64; 3]; 2],
+    rgb: [u8; 3],
+}
+
+/// The `index`-th round solid of `robot`'s body on `link`, placed at `q_rad`.
+fn round_solid(robot: RobotModel, q_rad: &[f64], link: usize, index: usize) -> Round {
+    let links = body::base_from_links(robot, q_rad).unwrap();
+    let solid = body::solids(robot)
+        .iter()
+        .filter(|s| s.link == link && !matches!(s.shape, Shape::Cuboid { .. }))
+        .nth(index)
+        .expect("a round solid on that link");
+    let (Shape::Cylinder {
+        radius_m,
+        from_m,
+        to_m,
+    }
+    | Shape::Capsule {
+        radius_m,
+        from_m,
+        to_m,
+    }) = solid.shape
+    else {
+        unreachable!("filtered");
+    };
+    Round {
+        base_from_link: links[link],
+        radius_m,
+        ends: [from_m, to_m],
+        rgb: solid.rgb,
+    }
+}
+
+impl Round {
+    /// The point a fraction `t` along the axis, in `base`.
+    fn axis_point(&self, t: f64) -> [f64; 3] {
+        let [a, b] = self.ends;
+        let local = Point3::from([0, 1, 2].map(|k| a[k] + (b[k] - a[k]) * t));
+        let p = self.base_from_link * local;
+        [p.x, p.y, p.z]
+    }
+
+    /// Optical z (m) where the ray through pixel (u, v) first meets the (infinite) cylinder
+    /// around this solid's axis; `None` where it misses.
+    fn front_z_at_pixel(&self, cam: &CameraModel, u: usize, v: usize) -> Option<f64> {
+        let optical_from_link = cam.base_from_optical.inverse() * self.base_from_link;
+        let [a, b] = self.ends.map(|e| optical_from_link * Point3::from(e));
+        let axis = (b - a).normalize();
+        let k = &cam.intrinsics;
+        let d = nalgebra::Vector3::new((u as f64 - k.cx) / k.fx, (v as f64 - k.cy) / k.fy, 1.0);
+        // |t·d − a|⊥ = r with ⊥ the part across the axis: (w·w) t² + 2 (w·m) t + m·m − r² = 0.
+        let w = d - axis * d.dot(&axis);
+        let m = -a.coords + axis * a.coords.dot(&axis);
+        let (qa, qb, qc) = (
+            w.dot(&w),
+            2.0 * w.dot(&m),
+            m.dot(&m) - self.radius_m.powi(2),
+        );
+        let disc = qb * qb - 4.0 * qa * qc;
+        (disc >= 0.0).then(|| (-qb - disc.sqrt()) / (2.0 * qa))
+    }
+}
+
+fn arm_scene(robot: RobotModel, q_rad: &[f64]) -> FrameScene {
+    FrameScene {
+        arm: Some(ArmView {
+            robot,
+            q_rad: q_rad.to_vec(),
+        }),
+        ..FrameScene::default()
+    }
+}
+
+/// A UR5 reaching over the table towards +x, elbow up, and a Panda leaning forward.
+const UR5_Q: [f64; 6] = [2.7, -1.25, 1.6, -1.9, -1.57, 0.2];
+const PANDA_Q: [f64; 7] = [0.3, 0.4, 0.1, -2.0, 0.1, 2.4, 0.8];
+
+/// The points checked on each arm: (link, which round solid on it, fraction along its axis).
+fn checked_points(robot: RobotModel) -> &'static [(usize, usize, f64)] {
+    match robot {
+        // Upper arm and forearm tubes; the wrist-3 housing.
+        RobotModel::Ur5 => &[(2, 0, 0.5), (3, 0, 0.4), (5, 0, 0.5)],
+        // Link 3 and the forearm's elbow end; link 1 above the base.
+        RobotModel::Panda => &[(3, 0, 0.5), (5, 0, 0.5), (1, 0, 0.7)],
+    }
+}
+
+/// For each checked point: whether the pixel it projects to shows its solid's colour at the
+/// depth where that pixel's ray meets the solid (within 2 mm).
+fn arm_pixels_match_fk(
+    robot: RobotModel,
+    frame: &RgbdFrame,
+    cam: &CameraModel,
+    fk_q: &[f64],
+) -> Vec<bool> {
+    checked_points(robot)
+        .iter()
+        .map(|&(link, index, t)| {
+            let solid = round_solid(robot, fk_q, link, index);
+            let (u, v, _) = pinhole(cam, solid.axis_point(t));
+            let (rgb, depth_mm) = pixel(frame, u, v);
+            let Some(z) = solid.front_z_at_pixel(cam, u, v) else {
+                return false;
+            };
+            is_shade_of(rgb, solid.rgb) && (f64::from(depth_mm) - 1000.0 * z).abs() <= 2.0
+        })
+        .collect()
+}
+
+#[test]
+fn the_arm_is_drawn_where_its_forward_kinematics_puts_it() {
+    let ws = open_workspace();
+    let cam = camera([0.3, -1.3, 0.6], [0.1, 0.0, 0.3], 640, 480);
+    for (robot, q) in [
+        (RobotModel::Ur5, UR5_Q.to_vec()),
+        (RobotModel::Panda, PANDA_Q.to_vec()),
+    ] {
+        let frame = render_frame(&ws, &cam, &arm_scene(robot, &q), &clean(), 0).unwrap();
+        let matched = arm_pixels_match_fk(robot, &frame, &cam, &q);
+        assert!(matched.iter().all(|&m| m), "{robot:?}: {matched:?}");
+        // Drawn with joint 2 moved by 0.3 rad, the links after it (frames 2 on) are elsewhere:
+        // the same check fails on their points (what this test reports for an arm drawn off
+        // its FK), and still holds on link 1, before the joint.
+        let mut moved = q.clone();
+        moved[1] += 0.3;
+        let frame = render_frame(&ws, &cam, &arm_scene(robot, &moved), &clean(), 0).unwrap();
+        let matched = arm_pixels_match_fk(robot, &frame, &cam, &q);
+        let before_joint_2: Vec<bool> = checked_points(robot).iter().map(|p| p.0 < 2).collect();
+        assert_eq!(matched, before_joint_2, "{robot:?} with joint 2 moved");
+    }
+}
+
+#[test]
+fn the_arm_hides_a_brick_below_it_in_colour_and_depth() {
+    let ws = open_workspace();
+    let robot = RobotModel::Ur5;
+    let forearm = round_solid(robot, &UR5_Q, 3, 0);
+    let [x, y, z_arm] = forearm.axis_point(0.5);
+    assert!(z_arm > 0.2, "the forearm passes well above the table");
+    let brick = brick_on_table([2, 2], colors::RED, x, y, 0.0);
+    let top = [x, y, DUPLO_BRICK_HEIGHT_M];
+    let cam = camera([x + 0.05, y, 0.9], [x, y, 0.0], 320, 240);
+    let (u, v, z_top) = pinhole(&cam, top);
+    let alone = render_frame(&ws, &cam, &scene_of(vec![brick.clone()]), &clean(), 0).unwrap();
+    let (rgb, depth_mm) = pixel(&alone, u, v);
+    assert!(is_red(rgb), "without the arm the brick shows: {rgb:?}");
+    assert!((f64::from(depth_mm) - 1000.0 * z_top).abs() <= 1.0);
+    let scene = FrameScene {
+        bricks: vec![brick],
+        ..arm_scene(robot, &UR5_Q)
+    };
+    let hidden = render_frame(&ws, &cam, &scene, &clean(), 0).unwrap();
+    let (rgb, depth_mm) = pixel(&hidden, u, v);
+    let z_front = forearm
+        .front_z_at_pixel(&cam, u, v)
+        .expect("the ray meets the forearm");
+    assert!(is_shade_of(rgb, forearm.rgb) && !is_red(rgb), "{rgb:?}");
+    assert!((f64::from(depth_mm) - 1000.0 * z_front).abs() <= 2.0);
+    assert!(
+        f64::from(depth_mm) < 1000.0 * z_top - 150.0,
+        "depth is the arm's, not the brick's"
+    );
+    let red = |f: &RgbdFrame| {
+        f.rgb
+            .chunks_exact(3)
+            .filter(|c| is_red([c[0], c[1], c[2]]))
+            .count()
+    };
+    assert!(
+        red(&hidden) < red(&alone) / 2,
+        "{} of {} red px",
+        red(&hidden),
+        red(&alone)
+    );
+}
+
+#[test]
+fn a_cylinder_link_is_shaded_smoothly_across_its_silhouette() {
+    // The UR5 stretched out along −x (q = 0): its upper arm is a level tube along base x, seen
+    // from straight above, so a row of the image crosses it from one silhouette edge to the
+    // other. The light comes from above, a little from +y: the shade rises from each edge to
+    // one highlight, strictly at every third pixel outside the highlight's flat top; a faceted
+    // tube would give plateaus.
+    let ws = open_workspace();
+    let q = [0.0; 6];
+    let tube = round_solid(RobotModel::Ur5, &q, 2, 0);
+    let centre = tube.axis_point(0.5);
+    let cam = camera(
+        [centre[0], centre[1], 0.6],
+        [centre[0], centre[1], 0.0],
+        640,
+        480,
+    );
+    let frame = render_frame(&ws, &cam, &arm_scene(RobotModel::Ur5, &q), &clean(), 0).unwrap();
+    let (u, v, z_axis) = pinhole(&cam, centre);
+    let width = frame.width as usize;
+    let on_tube = |x: usize| {
+        let d = frame.depth_mm[v * width + x];
+        d > 0 && f64::from(d) < 1000.0 * z_axis
+    };
+    let (mut left, mut right) = (u, u);
+    while left > 0 && on_tube(left - 1) {
+        left -= 1;
+    }
+    while right + 1 < width && on_tube(right + 1) {
+        right += 1;
+    }
+    let radius_px = cam.intrinsics.fx * tube.radius_m / (z_axis - tube.radius_m);
+    assert!(
+        (right - left) as f64 > 1.8 * radius_px,
+        "tube {left}..{right} px, radius {radius_px:.1} px"
+    );
+    let green = |x: usize| frame.rgb[3 * (v * width + x) + 1];
+    let peak = (left..=right).max_by_key(|&x| green(x)).unwrap();
+    assert!(
+        peak > left + 10 && peak + 10 < right,
+        "highlight inside: {left} {peak} {right}"
+    );
+    // Near the highlight the shade is flat by nature (the cosine at its top): leave 12 px.
+    let rising: Vec<u8> = (left + 2..peak - 12).step_by(3).map(green).collect();
+    let falling: Vec<u8> = (peak + 12..right - 1).rev().step_by(3).map(green).collect();
+    for side in [&rising, &falling] {
+        assert!(side.len() >= 8, "{side:?}");
+        assert!(
+            side.windows(2).all(|w| w[1] > w[0]),
+            "not strictly brighter towards the highlight: {side:?}"
+        );
+    }
 }

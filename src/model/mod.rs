@@ -1,7 +1,9 @@
 //! Domain types every stage shares: the brick catalog, target specs snapped to the stud
-//! lattice, and the voxel structure they describe.
+//! lattice, the voxel structure they describe, the pinhole camera model and the pose helpers.
 
+pub mod camera;
 pub mod catalog;
+pub mod pose;
 pub mod spec;
 pub mod structure;
 pub mod yaml;

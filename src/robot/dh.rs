@@ -1,6 +1,8 @@
 //! Denavit–Hartenberg link transforms, both conventions.
 
-use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
+use nalgebra::{Isometry3, Translation3, Vector3};
+
+use crate::model::pose::{rot_x, rot_z};
 
 /// One row of a DH table: link length `a`, link offset `d`, link twist `alpha`.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -18,14 +20,6 @@ impl DhRow {
             alpha_rad,
         }
     }
-}
-
-fn rot_z(angle_rad: f64) -> UnitQuaternion<f64> {
-    UnitQuaternion::from_axis_angle(&Vector3::z_axis(), angle_rad)
-}
-
-fn rot_x(angle_rad: f64) -> UnitQuaternion<f64> {
-    UnitQuaternion::from_axis_angle(&Vector3::x_axis(), angle_rad)
 }
 
 /// Standard (distal) DH: `prev_from_next = Rz(θ) · Tz(d) · Tx(a) · Rx(α)`.

@@ -11,9 +11,16 @@
 //!
 //! Closing on an object of width w stops at `w − compliance` (the pads squeeze a little;
 //! [`DEFAULT_GRASP_COMPLIANCE_M`] by default); closing on nothing closes fully (0 m).
+//!
+//! This module also owns where each gripper's TCP sits on the flange
+//! ([`GripperModel::flange_from_tcp`]: the 2F-85's [`ROBOTIQ_2F85_TCP_OFFSET_M`] along the flange
+//! z, the hand's [`super::panda::flange_from_hand_tcp`]) and the body sizes of each gripper
+//! ([`GripperDims`], [`GripperModel::dims`]) that a renderer draws.
+
+use nalgebra::Isometry3;
 
 use super::trajectory::MAX_SAMPLES_PER_SEGMENT;
-use super::{RobotError, joint_values_by_name};
+use super::{RobotError, joint_values_by_name, panda};
 
 /// Robotiq 2F-85 stroke (m).
 pub const ROBOTIQ_2F85_MAX_OPENING_M: f64 = 0.085;
@@ -23,6 +30,11 @@ pub const ROBOTIQ_2F85_FINGER_JOINT_CLOSED_RAD: f64 = 0.8;
 pub const PANDA_HAND_MAX_OPENING_M: f64 = 0.08;
 /// How far the pads squeeze into a grasped object (m).
 pub const DEFAULT_GRASP_COMPLIANCE_M: f64 = 0.0005;
+
+/// Robotiq 2F-85 on a UR5: the TCP between the fingertip pads, this far along tool0's z (m).
+pub const ROBOTIQ_2F85_TCP_OFFSET_M: f64 = 0.15;
+/// Half the distance between the 2F-85's two finger-linkage pivots on the palm (m).
+pub const ROBOTIQ_2F85_PIVOT_HALF_SPAN_M: f64 = 0.03;
 
 /// Tolerance on joint values read back from a recording (rounding in the writer).
 const JOINT_READ_SLACK: f64 = 1e-9;
@@ -36,7 +48,84 @@ pub enum GripperModel {
     PandaHand,
 }
 
+/// Gripper body sizes (m) in the TCP frame (z the approach direction, y the closing axis, the
+/// origin between the fingertip pads, halfway up the pads), and the colours the camera sees.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GripperDims {
+    /// Finger (pad) width along TCP x.
+    pub finger_width_m: f64,
+    /// Finger thickness along TCP y (outwards from the pad face).
+    pub finger_thickness_m: f64,
+    /// Fingertip: TCP z of the finger's lower end (the pad reaches this far past the TCP).
+    pub finger_tip_z_m: f64,
+    /// TCP z of the pad's upper end; above it a linkage (the 2F-85) or the finger's body (the
+    /// hand) runs up to the palm.
+    pub pad_top_z_m: f64,
+    /// Where the finger linkage meets the palm: its half span along TCP y, `None` for fingers
+    /// that slide straight (the hand's prismatic fingers hang straight above their pads).
+    pub linkage_pivot_half_span_m: Option<f64>,
+    /// TCP z where the fingers meet the palm (negative: above the TCP).
+    pub palm_bottom_z_m: f64,
+    /// TCP z of the palm's top, where the flange starts.
+    pub palm_top_z_m: f64,
+    pub palm_size_m: [f64; 2],
+    pub flange_radius_m: f64,
+    /// TCP z of the flange face (robot side): minus the TCP offset.
+    pub flange_z_m: f64,
+    pub finger_rgb: [u8; 3],
+    pub palm_rgb: [u8; 3],
+    pub flange_rgb: [u8; 3],
+}
+
 impl GripperModel {
+    /// `flange_from_tcp` (`tool0_from_tcp` on the UR5) of this gripper mounted on its arm.
+    pub fn flange_from_tcp(self) -> Isometry3<f64> {
+        match self {
+            GripperModel::Robotiq2F85 => {
+                Isometry3::translation(0.0, 0.0, ROBOTIQ_2F85_TCP_OFFSET_M)
+            }
+            GripperModel::PandaHand => panda::flange_from_hand_tcp(),
+        }
+    }
+
+    /// Body sizes after the data sheets (rounded): pads 40 mm long centred on the TCP; the
+    /// 2F-85's TCP [`ROBOTIQ_2F85_TCP_OFFSET_M`] from the flange, the hand's
+    /// [`panda::PANDA_HAND_TCP_D_M`].
+    pub fn dims(self) -> GripperDims {
+        match self {
+            GripperModel::Robotiq2F85 => GripperDims {
+                finger_width_m: 0.022,
+                finger_thickness_m: 0.008,
+                finger_tip_z_m: 0.02,
+                pad_top_z_m: -0.02,
+                linkage_pivot_half_span_m: Some(ROBOTIQ_2F85_PIVOT_HALF_SPAN_M),
+                palm_bottom_z_m: -0.06,
+                palm_top_z_m: -0.14,
+                palm_size_m: [0.075, 0.13],
+                flange_radius_m: 0.0375,
+                flange_z_m: -ROBOTIQ_2F85_TCP_OFFSET_M,
+                finger_rgb: [30, 30, 34],
+                palm_rgb: [55, 55, 60],
+                flange_rgb: [150, 150, 155],
+            },
+            GripperModel::PandaHand => GripperDims {
+                finger_width_m: 0.02,
+                finger_thickness_m: 0.008,
+                finger_tip_z_m: 0.02,
+                pad_top_z_m: -0.02,
+                linkage_pivot_half_span_m: None,
+                palm_bottom_z_m: -0.045,
+                palm_top_z_m: -0.0934,
+                palm_size_m: [0.06, 0.2],
+                flange_radius_m: 0.0315,
+                flange_z_m: -panda::PANDA_HAND_TCP_D_M,
+                finger_rgb: [70, 70, 75],
+                palm_rgb: [228, 228, 224],
+                flange_rgb: [150, 150, 155],
+            },
+        }
+    }
+
     pub fn name(self) -> &'static str {
         match self {
             GripperModel::Robotiq2F85 => "robotiq_2f85",
@@ -202,6 +291,21 @@ impl GripperModel {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_flange_sits_at_the_tcp_offset_above_the_tcp() {
+        for g in [GripperModel::Robotiq2F85, GripperModel::PandaHand] {
+            let d = g.dims();
+            let offset = g.flange_from_tcp().translation.vector.norm();
+            assert!((offset + d.flange_z_m).abs() < 1e-15, "{g:?}");
+            assert!(d.palm_top_z_m < d.palm_bottom_z_m && d.palm_bottom_z_m < d.pad_top_z_m);
+            assert!(d.pad_top_z_m < 0.0 && d.finger_tip_z_m > 0.0);
+        }
+        assert_eq!(
+            GripperModel::Robotiq2F85.flange_from_tcp(),
+            Isometry3::translation(0.0, 0.0, 0.15)
+        );
+    }
 
     #[test]
     fn robotiq_mapping_is_linear_and_inverts() {

@@ -9,7 +9,9 @@
 //! - [`Robot`]: the small trait both implement (ROS joint names, joint limits, joint-state
 //!   rate, `fk`, `ik`), and [`RobotModel`], the enum a pipeline file names;
 //! - [`gripper`]: the Robotiq 2F-85 and the Panda hand (opening ↔ ROS joint positions,
-//!   closing on an object or on nothing);
+//!   closing on an object or on nothing, TCP offsets, body sizes);
+//! - [`body`]: each arm's links as simple solids (cylinders, capsules, boxes) on its
+//!   forward-kinematics link frames, for drawing the arm;
 //! - [`trajectory`]: Cartesian straight-line motions between TCP poses, sampled at the
 //!   joint-state rate and turned into joint trajectories by IK; joint-space moves; phases
 //!   chained on one clock.
@@ -31,6 +33,7 @@
 //! assert!(q_back.iter().zip(&q_rad).all(|(a, b)| (a - b).abs() < 1e-9));
 //! ```
 
+pub mod body;
 pub mod gripper;
 pub mod panda;
 pub mod trajectory;
@@ -41,6 +44,7 @@ mod dh;
 use nalgebra::{Isometry3, Vector6};
 use thiserror::Error;
 
+pub use crate::model::pose::{pose_distance, pose_is_finite};
 pub use gripper::GripperModel;
 pub use panda::{Panda, PandaIkConfig};
 pub use trajectory::{
@@ -270,25 +274,12 @@ pub fn wrap_to_pi(angle_rad: f64) -> f64 {
     (angle_rad + PI).rem_euclid(TAU) - PI
 }
 
-/// Position distance (m) and rotation angle (rad) between two poses.
-pub fn pose_distance(a: &Isometry3<f64>, b: &Isometry3<f64>) -> (f64, f64) {
-    let position_m = (a.translation.vector - b.translation.vector).norm();
-    let rotation_rad = a.rotation.angle_to(&b.rotation);
-    (position_m, rotation_rad)
-}
-
 /// The 6-D error twist that moves `current` onto `target`, both in the base frame: position
 /// difference (m) then rotation vector (rad) of `target · current⁻¹`.
 pub(crate) fn pose_error_twist(target: &Isometry3<f64>, current: &Isometry3<f64>) -> Vector6<f64> {
     let dp = target.translation.vector - current.translation.vector;
     let dr = (target.rotation * current.rotation.inverse()).scaled_axis();
     Vector6::new(dp.x, dp.y, dp.z, dr.x, dr.y, dr.z)
-}
-
-/// True when every translation and rotation component is finite.
-pub(crate) fn pose_is_finite(pose: &Isometry3<f64>) -> bool {
-    pose.translation.vector.iter().all(|v| v.is_finite())
-        && pose.rotation.coords.iter().all(|v| v.is_finite())
 }
 
 /// Checks length and finiteness of a joint vector against a robot's joint names.

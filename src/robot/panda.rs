@@ -113,6 +113,15 @@ pub fn fk_base_from_joint_frames(q_rad: &PandaJoints) -> [Isometry3<f64>; 7] {
     frames
 }
 
+/// The poses in `base` of every link frame, `panda_link0` to `panda_link8`: index 0 is `base`
+/// (link 0), 1..=7 the joint frames, 8 the flange.
+pub fn fk_base_from_links(q_rad: &PandaJoints) -> [Isometry3<f64>; 9] {
+    let mut links = [Isometry3::identity(); 9];
+    links[1..8].copy_from_slice(&fk_base_from_joint_frames(q_rad));
+    links[8] = links[7] * Isometry3::translation(0.0, 0.0, PANDA_FLANGE_D_M);
+    links
+}
+
 /// Forward kinematics to the flange (`panda_link8`).
 pub fn fk_base_from_flange(q_rad: &PandaJoints) -> Isometry3<f64> {
     fk_base_from_joint_frames(q_rad)[6] * Isometry3::translation(0.0, 0.0, PANDA_FLANGE_D_M)

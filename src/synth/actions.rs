@@ -6,8 +6,9 @@
 //! that carries the whole unit by the planned brick to the structure. Faults and
 //! `/assembly/event` steps count actions, so `--fault MODE@STEP` names an index in this list.
 
-use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
+use nalgebra::{Isometry3, Point3, Vector3};
 
+use crate::model::pose::yaw_pose;
 use crate::model::{SpecBrick, TargetSpec};
 use crate::plan::PlanReport;
 use crate::plan::report::StepReport;
@@ -39,18 +40,14 @@ pub struct Action {
     pub width_m: f64,
 }
 
-fn body_pose(centre: [f64; 3], yaw_deg: f64) -> Isometry3<f64> {
-    Isometry3::from_parts(
-        Translation3::new(centre[0], centre[1], centre[2]),
-        UnitQuaternion::from_axis_angle(&Vector3::z_axis(), yaw_deg.to_radians()),
-    )
-}
-
 /// Target body pose of a spec brick in `base`.
 pub fn target_pose(spec: &TargetSpec, layout: &Layout, brick: &SpecBrick) -> Isometry3<f64> {
     let [x, y, z] = spec.brick_position_m(brick);
     layout.base_from_assembly_plate
-        * body_pose([x, y, z + brick.height_m / 2.0], brick.yaw_deg as f64)
+        * yaw_pose(
+            [x, y, z + brick.height_m / 2.0],
+            f64::from(brick.yaw_deg).to_radians(),
+        )
 }
 
 /// A grasp across the brick's narrower side, at its centre (for staging moves).
@@ -105,7 +102,8 @@ fn staging_poses(spec: &TargetSpec, layout: &Layout, unit: &[usize]) -> Vec<Isom
                     + (cell[a] as f64 + b.footprint.size[a] as f64 / 2.0) * p
             });
             let z = (b.layer - low_layer) as f64 * spec.layer_height_m + b.height_m / 2.0;
-            layout.base_from_pick_plate * body_pose([centre[0], centre[1], z], b.yaw_deg as f64)
+            layout.base_from_pick_plate
+                * yaw_pose([centre[0], centre[1], z], f64::from(b.yaw_deg).to_radians())
         })
         .collect()
 }

@@ -1,30 +1,24 @@
 //! The synth camera: a fixed pinhole camera like the colour stream of a RealSense D435, with
 //! depth aligned to it.
 //!
-//! This module owns [`CameraModel`] (size, intrinsics, rate, `base_from_optical`), its
-//! `sensor_msgs/CameraInfo` matrices ([`CameraModel::k`], [`CameraModel::p`]; plumb_bob with
-//! zero distortion) and [`CameraModel::look_at`] to aim it. Pixel convention (OpenCV / ROS):
-//! integer pixel coordinates are pixel centres, so a point projecting to (u, v) lands in pixel
-//! (round(u), round(v)).
+//! This module owns [`CameraModel`]: the shared [`PinholeCamera`] (size and intrinsics, and the
+//! `CameraInfo` written from them) plus what only a synthetic camera has, its frame rate and
+//! its fixed `base_from_optical`; [`CameraModel::d435`] to make one and [`CameraModel::look_at`]
+//! to aim it. It depends on no renderer: bad values are a [`CameraError`].
 
 use nalgebra::{Isometry3, Matrix3, Point3, Rotation3, Translation3, UnitQuaternion, Vector3};
 
-use super::render::RenderError;
+use crate::model::camera::{CameraError, PinholeCamera};
+use crate::model::pose::pose_is_rigid;
 
-/// Largest image side the renderer accepts (px).
-pub const MAX_IMAGE_SIDE_PX: u32 = 8192;
 /// Focal length of the D435 colour stream at 640x480 (px).
 pub const D435_FX_AT_640_PX: f64 = 615.0;
 
-/// Pinhole camera, optical frame x right, y down, z forward (ROS camera_color_optical_frame).
+/// A fixed pinhole camera with its rate and pose; optical frame x right, y down, z forward (ROS
+/// `camera_color_optical_frame`).
 #[derive(Debug, Clone, PartialEq)]
 pub struct CameraModel {
-    pub width: u32,
-    pub height: u32,
-    pub fx: f64,
-    pub fy: f64,
-    pub cx: f64,
-    pub cy: f64,
+    pub intrinsics: PinholeCamera,
     pub rate_hz: f64,
     pub base_from_optical: Isometry3<f64>,
 }
@@ -38,15 +32,17 @@ impl CameraModel {
         height: u32,
         rate_hz: f64,
         base_from_optical: Isometry3<f64>,
-    ) -> Result<Self, RenderError> {
+    ) -> Result<Self, CameraError> {
         let f = D435_FX_AT_640_PX * f64::from(width) / 640.0;
         let cam = CameraModel {
-            width,
-            height,
-            fx: f,
-            fy: f,
-            cx: 0.5 * f64::from(width),
-            cy: 0.5 * f64::from(height),
+            intrinsics: PinholeCamera {
+                width,
+                height,
+                fx: f,
+                fy: f,
+                cx: 0.5 * f64::from(width),
+                cy: 0.5 * f64::from(height),
+            },
             rate_hz,
             base_from_optical,
         };
@@ -80,80 +76,32 @@ impl CameraModel {
         )
     }
 
-    /// K (row-major 3x3) as sensor_msgs/CameraInfo wants it.
-    pub fn k(&self) -> [f64; 9] {
-        [self.fx, 0.0, self.cx, 0.0, self.fy, self.cy, 0.0, 0.0, 1.0]
-    }
-
-    /// P (row-major 3x4) as sensor_msgs/CameraInfo wants it (monocular: Tx = Ty = 0).
-    pub fn p(&self) -> [f64; 12] {
-        [
-            self.fx, 0.0, self.cx, 0.0, 0.0, self.fy, self.cy, 0.0, 0.0, 0.0, 1.0, 0.0,
-        ]
-    }
-
-    /// Distortion coefficients D (plumb_bob, all zero).
-    pub fn d(&self) -> [f64; 5] {
-        [0.0; 5]
-    }
-
-    /// The distortion model name for CameraInfo.
-    pub fn distortion_model(&self) -> &'static str {
-        "plumb_bob"
-    }
-
     /// Pixel coordinates (u, v) and optical z (m) of a base-frame point; `None` behind the
     /// camera (z <= 0).
     pub fn project(&self, point_in_base: [f64; 3]) -> Option<([f64; 2], f64)> {
         let p = self
             .base_from_optical
             .inverse_transform_point(&Point3::from(point_in_base));
-        (p.z > 0.0).then(|| {
-            (
-                [self.fx * p.x / p.z + self.cx, self.fy * p.y / p.z + self.cy],
-                p.z,
-            )
-        })
+        let uv = self.intrinsics.project([p.x, p.y, p.z])?;
+        Some((uv, p.z))
     }
 
-    /// Checks what the renderer relies on: a size of 1..=[`MAX_IMAGE_SIDE_PX`] on both sides,
-    /// finite positive focal lengths, a finite principal point and rate, a finite pose.
-    pub fn validate(&self) -> Result<(), RenderError> {
-        let sides_ok = |s: u32| (1..=MAX_IMAGE_SIDE_PX).contains(&s);
-        if !sides_ok(self.width) || !sides_ok(self.height) {
-            return Err(RenderError::ImageSize {
-                width: self.width,
-                height: self.height,
-                max_side: MAX_IMAGE_SIDE_PX,
+    /// Checks what the renderer relies on: valid intrinsics (see
+    /// [`PinholeCamera::validate`]), a finite positive rate, a finite rigid pose.
+    pub fn validate(&self) -> Result<(), CameraError> {
+        self.intrinsics.validate()?;
+        if !self.rate_hz.is_finite() || self.rate_hz <= 0.0 {
+            return Err(CameraError::NotPositive {
+                name: "rate_hz",
+                value: self.rate_hz,
             });
         }
-        for (name, value) in [("fx", self.fx), ("fy", self.fy), ("rate_hz", self.rate_hz)] {
-            if !value.is_finite() || value <= 0.0 {
-                return Err(RenderError::InvalidCamera { name, value });
-            }
+        if !pose_is_rigid(&self.base_from_optical) {
+            return Err(CameraError::BadPose {
+                what: "base_from_optical",
+            });
         }
-        for (name, value) in [("cx", self.cx), ("cy", self.cy)] {
-            if !value.is_finite() {
-                return Err(RenderError::InvalidCamera { name, value });
-            }
-        }
-        check_pose("camera base_from_optical", &self.base_from_optical)
-    }
-}
-
-/// A pose whose translation and rotation are finite and whose quaternion is (nearly) unit.
-pub(crate) fn check_pose(what: &'static str, pose: &Isometry3<f64>) -> Result<(), RenderError> {
-    let q = pose.rotation.coords;
-    let finite = pose
-        .translation
-        .vector
-        .iter()
-        .chain(q.iter())
-        .all(|v| v.is_finite());
-    if finite && (q.norm() - 1.0).abs() < 1e-6 {
         Ok(())
-    } else {
-        Err(RenderError::BadPose { what })
     }
 }
 
@@ -165,12 +113,12 @@ mod tests {
     fn d435_at_vga_has_the_reference_intrinsics() {
         let cam = CameraModel::d435(640, 480, 30.0, Isometry3::identity()).unwrap();
         assert_eq!(
-            cam.k(),
+            cam.intrinsics.k(),
             [615.0, 0.0, 320.0, 0.0, 615.0, 240.0, 0.0, 0.0, 1.0]
         );
-        assert_eq!(cam.p()[2], 320.0);
-        assert_eq!(cam.p()[10], 1.0);
-        let hd = CameraModel::d435(1280, 720, 30.0, Isometry3::identity()).unwrap();
+        let hd = CameraModel::d435(1280, 720, 30.0, Isometry3::identity())
+            .unwrap()
+            .intrinsics;
         assert_eq!((hd.fx, hd.cx, hd.cy), (1230.0, 640.0, 360.0));
     }
 
@@ -208,17 +156,17 @@ mod tests {
         let id = Isometry3::identity();
         assert!(matches!(
             CameraModel::d435(0, 480, 30.0, id),
-            Err(RenderError::ImageSize { .. })
+            Err(CameraError::ImageSize { .. })
         ));
         assert!(matches!(
             CameraModel::d435(9000, 480, 30.0, id),
-            Err(RenderError::ImageSize { .. })
+            Err(CameraError::ImageSize { .. })
         ));
         assert!(CameraModel::d435(640, 480, f64::NAN, id).is_err());
         let nan_pose = CameraModel::look_at([f64::NAN, 0.0, 1.0], [0.0; 3]);
         assert!(matches!(
             CameraModel::d435(640, 480, 30.0, nan_pose),
-            Err(RenderError::BadPose { .. })
+            Err(CameraError::BadPose { .. })
         ));
     }
 }

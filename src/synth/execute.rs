@@ -20,8 +20,9 @@ use nalgebra::{Isometry3, Matrix3, Point3, Rotation3, Translation3, UnitQuaterni
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
+use crate::model::pose::yaw_pose;
 use crate::robot::{GripperModel, LinearMotionConfig, Robot, RobotModel, TimeScaling};
-use crate::robot::{gripper::DEFAULT_GRASP_COMPLIANCE_M, joint_motion, linear_motion, panda};
+use crate::robot::{gripper::DEFAULT_GRASP_COMPLIANCE_M, joint_motion, linear_motion};
 
 use crate::ingest::decode::{ExecutionEvent, FaultLabel};
 
@@ -32,7 +33,7 @@ use super::profile::MotionProfile;
 use super::scene::STUD_HEIGHT_M;
 
 /// Robotiq 2F-85 on a UR5: the TCP between the fingertip pads, this far along tool0's z.
-pub const ROBOTIQ_TCP_OFFSET_M: f64 = 0.15;
+pub use crate::robot::gripper::ROBOTIQ_2F85_TCP_OFFSET_M as ROBOTIQ_TCP_OFFSET_M;
 /// A slide in the fingers beyond this drops the brick (m).
 pub const SLIP_DROP_M: f64 = 0.012;
 /// Extra opening on each side before a grasp (m).
@@ -87,6 +88,8 @@ pub struct JointRow {
 pub struct FrameRow {
     pub t_ns: i64,
     pub bricks: Vec<BrickPose>,
+    /// The arm's joint values (rad, the robot's joint order).
+    pub arm_q_rad: Vec<f64>,
     pub base_from_tcp: Isometry3<f64>,
     pub opening_m: f64,
     /// Specular glare spots in view (base frame).
@@ -141,10 +144,7 @@ pub struct ExecSettings<'a> {
 
 /// The TCP offset of the robot's reference gripper, `tool0_from_tcp`.
 pub fn tool0_from_tcp(robot: RobotModel) -> Isometry3<f64> {
-    match robot {
-        RobotModel::Ur5 => Isometry3::translation(0.0, 0.0, ROBOTIQ_TCP_OFFSET_M),
-        RobotModel::Panda => panda::flange_from_hand_tcp(),
-    }
+    robot.gripper().flange_from_tcp()
 }
 
 /// The arm whose `fk` reaches the gripper TCP.
@@ -363,6 +363,7 @@ impl<'a> Exec<'a> {
             self.out.frames.push(FrameRow {
                 t_ns: self.next_frame_ns,
                 bricks: self.world.clone(),
+                arm_q_rad: self.q.clone(),
                 base_from_tcp: self.tcp,
                 opening_m: self.opening_m,
                 glare: self.glare.clone(),
@@ -594,10 +595,7 @@ impl<'a> Exec<'a> {
             + STUD_HEIGHT_M
             + self.bricks[b].height_m / 2.0;
         self.world[b] = BrickPose {
-            base_from_body: Isometry3::from_parts(
-                Translation3::new(x, y, z),
-                UnitQuaternion::from_axis_angle(&Vector3::z_axis(), yaw),
-            ),
+            base_from_body: yaw_pose([x, y, z], yaw),
             attached: Attached::Loose,
         };
     }

@@ -8,10 +8,11 @@
 //! the spec's own lattice. The midpoint between the structure and the pick area sits at
 //! [`WORKSPACE_CENTRE_M`] in front of the robot.
 
-use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
+use nalgebra::{Isometry3, Translation3, UnitQuaternion};
 use rand::{Rng, RngExt};
 use serde::Deserialize;
 
+use crate::model::pose::yaw_pose;
 use crate::model::{TargetSpec, yaml::parse_yaml};
 
 use super::SynthError;
@@ -219,10 +220,7 @@ fn staging_rows(staging: [u32; 2]) -> u32 {
 }
 
 fn pose_in_plate(centre: [f64; 2], z: f64, yaw_rad: f64) -> Isometry3<f64> {
-    Isometry3::from_parts(
-        Translation3::new(centre[0], centre[1], z),
-        UnitQuaternion::from_axis_angle(&Vector3::z_axis(), yaw_rad),
-    )
+    yaw_pose([centre[0], centre[1], z], yaw_rad)
 }
 
 /// Lays out a run. `initial` (from [`initial_from_yaml`]) fixes the loose bricks, in the
@@ -332,6 +330,7 @@ pub fn layout<R: Rng>(
 mod tests {
     use super::*;
     use crate::model::Catalog;
+    use nalgebra::Vector3;
     use rand::SeedableRng;
     use rand_chacha::ChaCha8Rng;
 

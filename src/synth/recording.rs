@@ -13,10 +13,10 @@ use std::path::{Path, PathBuf};
 use nalgebra::Isometry3;
 
 use crate::ingest::decode::duplo::{BrickState, BrickStateArray, Pose};
-use crate::ingest::decode::typed::{
-    CameraInfo, Header, Image, JointState, RegionOfInterest, TfMessage, TransformStamped,
-};
+use crate::ingest::decode::typed::{Header, Image, JointState, TfMessage, TransformStamped};
+use crate::model::pose::to_position_xyzw;
 use crate::model::{Catalog, TargetSpec};
+use crate::robot::RobotModel;
 
 use super::SynthError;
 use super::camera::CameraModel;
@@ -24,9 +24,9 @@ use super::execute::{FrameRow, JointRow, RunStatus, Timeline};
 use super::fault::Fault;
 use super::layout::{Layout, WORKSPACE_CENTRE_M};
 use super::record::{PipelinedRecorder, Recorder, RecorderOptions};
-use super::render::{DepthNoise, RenderConfig, Renderer, RgbdFrame};
+use super::render::{DepthNoise, RenderConfig, RenderError, Renderer, RgbdFrame};
 use super::run::{GENERATOR_VERSION, RunConfig, Simulation, simulate};
-use super::scene::{BrickView, FrameScene, Glare, GripperView, Plate, Table, Workspace};
+use super::scene::{ArmView, BrickView, FrameScene, Glare, GripperView, Plate, Table, Workspace};
 
 /// Topics (DESIGN.md defaults).
 pub mod topics {
@@ -152,7 +152,9 @@ pub fn camera(
         }
     }
     let centre = [(lo[0] + hi[0]) / 2.0, (lo[1] + hi[1]) / 2.0, 0.0];
-    let probe = CameraModel::d435(width, height, rate_hz, Isometry3::identity())?;
+    let probe = CameraModel::d435(width, height, rate_hz, Isometry3::identity())
+        .map_err(RenderError::from)?
+        .intrinsics;
     let half_fov_x = (probe.cx / probe.fx).atan();
     let half_fov_y = (probe.cy / probe.fy).atan();
     // Image x runs along base y, image y along base x (foreshortened by the tilt).
@@ -164,20 +166,18 @@ pub fn camera(
         centre[1],
         distance * CAMERA_TILT_RAD.cos(),
     ];
-    Ok(CameraModel::d435(
-        width,
-        height,
-        rate_hz,
-        CameraModel::look_at(eye, centre),
-    )?)
+    Ok(
+        CameraModel::d435(width, height, rate_hz, CameraModel::look_at(eye, centre))
+            .map_err(RenderError::from)?,
+    )
 }
 
-/// The scene of one frame: every brick where it is, the gripper, any glare.
+/// The scene of one frame: every brick where it is, the arm, the gripper, any glare.
 fn frame_scene(
     frame: &FrameRow,
     spec: &TargetSpec,
     catalog: &Catalog,
-    gripper: crate::robot::GripperModel,
+    robot: RobotModel,
 ) -> FrameScene {
     let bricks = frame
         .bricks
@@ -197,8 +197,12 @@ fn frame_scene(
         .collect();
     FrameScene {
         bricks,
+        arm: Some(ArmView {
+            robot,
+            q_rad: frame.arm_q_rad.clone(),
+        }),
         gripper: Some(GripperView {
-            model: gripper,
+            model: robot.gripper(),
             base_from_tcp: frame.base_from_tcp,
             opening_m: frame.opening_m,
         }),
@@ -222,10 +226,10 @@ fn header(t_ns: i64, frame_id: &str) -> Header {
 }
 
 fn pose_of(p: &Isometry3<f64>) -> Pose {
-    let q = p.rotation.coords;
+    let (position, orientation) = to_position_xyzw(p);
     Pose {
-        position: [p.translation.x, p.translation.y, p.translation.z],
-        orientation: [q.x, q.y, q.z, q.w],
+        position,
+        orientation,
     }
 }
 
@@ -236,28 +240,6 @@ fn transform(t_ns: i64, parent: &str, child: &str, p: &Isometry3<f64>) -> Transf
         child_frame_id: child.to_string(),
         translation: pose.position,
         rotation: pose.orientation,
-    }
-}
-
-fn camera_info(t_ns: i64, cam: &CameraModel) -> CameraInfo {
-    CameraInfo {
-        header: header(t_ns, frames::CAMERA),
-        height: cam.height,
-        width: cam.width,
-        distortion_model: cam.distortion_model().to_string(),
-        d: cam.d().to_vec(),
-        k: cam.k(),
-        r: [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0],
-        p: cam.p(),
-        binning_x: 0,
-        binning_y: 0,
-        roi: RegionOfInterest {
-            x_offset: 0,
-            y_offset: 0,
-            height: 0,
-            width: 0,
-            do_rectify: false,
-        },
     }
 }
 
@@ -472,7 +454,6 @@ pub fn write_recording(
         seed: config.seed,
     };
     let renderer = Renderer::new(&ws, &cam, &render_cfg)?;
-    let gripper = config.robot.gripper();
     let mut rec = PipelinedRecorder::spawn(
         Recorder::create(
             path,
@@ -542,7 +523,7 @@ pub fn write_recording(
                     let end = (next_to_render + RENDER_BATCH).min(t.frames.len());
                     let scenes: Vec<FrameScene> = t.frames[next_to_render..end]
                         .iter()
-                        .map(|f| frame_scene(f, &config.spec, catalog, gripper))
+                        .map(|f| frame_scene(f, &config.spec, catalog, config.robot))
                         .collect();
                     rendered.extend(renderer.render_many(&scenes, next_to_render as u64)?);
                     next_to_render = end;
@@ -551,7 +532,7 @@ pub fn write_recording(
                     return Err(SynthError::Config(format!("frame {i} was not rendered")));
                 };
                 let (color, depth) = rgbd_images(t_ns, frame);
-                let info = camera_info(t_ns, &cam);
+                let info = cam.intrinsics.camera_info(header(t_ns, frames::CAMERA));
                 rec.write(topics::COLOR, t_ns, &color)?;
                 rec.write(topics::COLOR_INFO, t_ns, &info)?;
                 rec.write(topics::DEPTH, t_ns, &depth)?;

@@ -2,18 +2,20 @@
 //!
 //! This module owns the plain geometry types the simulation fills in and the renderer draws:
 //! the static [`Workspace`] (a [`Table`] and two baseplates, [`Plate`]) and, per camera frame,
-//! a [`FrameScene`] (the bricks where they are, the gripper, glare spots). It holds no motion and
-//! no rendering; it only describes, plus [`Workspace::example`] and [`FrameScene::example`], a
-//! realistic layout for tests, benchmarks and docs (the simulation places its own).
+//! a [`FrameScene`] (the bricks where they are, the arm at its joint values, the gripper, glare
+//! spots). It holds no motion and no rendering; it only describes, plus [`Workspace::example`]
+//! and [`FrameScene::example`], a realistic layout for tests, benchmarks and docs (the
+//! simulation places its own).
 //!
 //! Conventions (see DESIGN.md): SI units; a brick pose is its body centre (centre of the box
 //! without studs, z up through the studs, x along its first stud count); stud pitch 16 mm.
 
-use std::f64::consts::PI;
+use std::f64::consts::{FRAC_PI_2, PI};
 
-use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
+use nalgebra::Isometry3;
 
-use crate::robot::GripperModel;
+use crate::model::pose::{rot_x, tool_down_pose};
+use crate::robot::{GripperModel, Robot, RobotModel, Ur5};
 
 /// Duplo stud radius (m): diameter about 9.4 mm.
 pub const STUD_RADIUS_M: f64 = 0.0047;
@@ -109,6 +111,14 @@ pub struct GripperView {
     pub opening_m: f64,
 }
 
+/// The arm where it is: its joint values (rad, in the robot's joint order), its base at the
+/// `base` frame. Rendered as the solids of [`crate::robot::body`] at forward kinematics.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ArmView {
+    pub robot: RobotModel,
+    pub q_rad: Vec<f64>,
+}
+
 /// A specular glare spot (used by the `phantom_detection` fault: a highlight a detector can
 /// take for a white brick): a bright, nearly white, roughly brick-sized blob on a surface at
 /// `base_point_m`. The depth there stays that of the surface.
@@ -122,6 +132,7 @@ pub struct Glare {
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct FrameScene {
     pub bricks: Vec<BrickView>,
+    pub arm: Option<ArmView>,
     pub gripper: Option<GripperView>,
     pub glare: Vec<Glare>,
 }
@@ -184,20 +195,16 @@ pub fn duplo_brick(studs: [u32; 2], rgb: [u8; 3], base_from_body: Isometry3<f64>
     }
 }
 
-/// TCP pointing straight down (z = -z base) at `point_m`, closing along base y rotated by `yaw`.
-pub fn base_from_tcp_down(point_m: [f64; 3], yaw_rad: f64) -> Isometry3<f64> {
-    let down = UnitQuaternion::from_axis_angle(&Vector3::x_axis(), PI);
-    let yaw = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), yaw_rad);
-    Isometry3::from_parts(
-        Translation3::new(point_m[0], point_m[1], point_m[2]),
-        yaw * down,
-    )
-}
+/// The UR5 configuration the example arm starts its IK from: home turned to face +x, elbow
+/// up, wrist down.
+const EXAMPLE_UR5_SEED_RAD: [f64; 6] = [PI, -FRAC_PI_2, FRAC_PI_2, -FRAC_PI_2, -FRAC_PI_2, 0.0];
 
 impl FrameScene {
     /// A realistic frame for tests and benchmarks: 16 bricks (a small structure on the
-    /// assembly plate, the rest waiting on the pick plate), a Robotiq 2F-85 carrying a 2x4 brick
-    /// along a path parametrised by `frame` (so consecutive frames differ), and no glare.
+    /// assembly plate, the rest waiting on the pick plate), a UR5 with a Robotiq 2F-85 carrying
+    /// a 2x4 brick along a path parametrised by `frame` (so consecutive frames differ; the arm
+    /// at the IK solution nearest [`EXAMPLE_UR5_SEED_RAD`], none where there is none), and no
+    /// glare.
     pub fn example(ws: &Workspace, frame: u64) -> Self {
         let palette = [
             colors::RED,
@@ -235,14 +242,23 @@ impl FrameScene {
         }
         let s = (frame % 300) as f64 / 300.0;
         let tcp_point = [0.45, 0.2 - 0.4 * s, 0.12 + 0.06 * (PI * s).sin()];
-        let base_from_tcp = base_from_tcp_down(tcp_point, 0.3 * s);
+        let base_from_tcp = tool_down_pose(tcp_point, 0.3 * s);
         // Held between the pads, studs up: body z = -TCP z, body x = TCP x.
-        let carried = base_from_tcp * UnitQuaternion::from_axis_angle(&Vector3::x_axis(), PI);
+        let carried = base_from_tcp * rot_x(PI);
         bricks.push(duplo_brick([4, 2], colors::RED, carried));
+        let gripper = GripperModel::Robotiq2F85;
+        let arm = Ur5::with_tcp(gripper.flange_from_tcp())
+            .ik(&base_from_tcp, &EXAMPLE_UR5_SEED_RAD)
+            .ok()
+            .map(|q_rad| ArmView {
+                robot: RobotModel::Ur5,
+                q_rad,
+            });
         FrameScene {
             bricks,
+            arm,
             gripper: Some(GripperView {
-                model: GripperModel::Robotiq2F85,
+                model: gripper,
                 base_from_tcp,
                 opening_m: 2.0 * DUPLO_STUD_PITCH_M - 0.0005,
             }),
@@ -268,9 +284,23 @@ mod tests {
     }
 
     #[test]
-    fn tcp_down_points_its_z_at_the_table() {
-        let tcp = base_from_tcp_down([0.4, 0.0, 0.2], 0.0);
-        let z = tcp.rotation * Vector3::z();
-        assert!((z - Vector3::new(0.0, 0.0, -1.0)).norm() < 1e-12);
+    fn the_example_arm_holds_the_gripper_where_the_example_puts_it() {
+        let ws = Workspace::example();
+        for frame in [0, 100, 299] {
+            let scene = FrameScene::example(&ws, frame);
+            let arm = scene.arm.expect("the example path is in reach");
+            let gripper = scene.gripper.unwrap();
+            let ur5 = Ur5::with_tcp(gripper.model.flange_from_tcp());
+            let (dp, dr) = crate::model::pose::pose_distance(
+                &ur5.fk(&arm.q_rad).unwrap(),
+                &gripper.base_from_tcp,
+            );
+            assert!(dp < 1e-9 && dr < 1e-9, "frame {frame}: {dp} m, {dr} rad");
+            let links = crate::robot::body::base_from_links(RobotModel::Ur5, &arm.q_rad).unwrap();
+            assert!(
+                links[2].translation.z > links[1].translation.z + 0.1,
+                "frame {frame}: the elbow stands above the shoulder"
+            );
+        }
     }
 }

@@ -29,7 +29,7 @@ fn composite_one(fb: &mut Framebuffer, cam: &CameraModel, spot: &Glare) {
     let Some((uv, z)) = cam.project(spot.base_point_m) else {
         return;
     };
-    let radius_px = (spot.radius_m * cam.fx / z) as f32;
+    let radius_px = (spot.radius_m * cam.intrinsics.fx / z) as f32;
     let (u, v) = (uv[0] as f32, uv[1] as f32);
     if !(radius_px.is_finite() && u.is_finite() && v.is_finite()) || radius_px <= 0.0 {
         return;

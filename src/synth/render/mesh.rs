@@ -1,23 +1,31 @@
 //! Scene → triangles in the camera's optical frame.
 //!
-//! This module owns the tessellation: boxes (12 triangles), studs and flanges as low-poly
-//! cylinders ([`CYLINDER_SIDES`] facets plus an end disc), each triangle with its outward face
-//! normal and material, already transformed into `camera_color_optical_frame` (f32, which is
-//! ample at workspace scale). It also owns the gripper dimensions of each model and the checks
-//! that a scene is drawable (finite poses, sane sizes) before anything is allocated for it.
+//! This module owns the tessellation: boxes (12 flat triangles); studs as low-poly flat
+//! cylinders ([`CYLINDER_SIDES`] facets plus an end disc); the arm's links and the gripper's
+//! flange as smooth cylinders and capsules ([`LINK_SIDES`] facets, [`CAPSULE_BANDS`] bands on
+//! each hemisphere) whose vertices carry the true surface normal, so that the rasteriser
+//! shades them per pixel; the gripper's fingers, palm and flange after
+//! [`crate::robot::GripperModel::dims`]. Each triangle has its outward face normal and material
+//! and is already in `camera_color_optical_frame` (f32, which is ample at workspace scale). It
+//! also owns the checks that a scene is drawable (finite poses, sane sizes, the arm's joint
+//! values) before anything is allocated for it.
 
-use nalgebra::{Isometry3, Point3, Vector3};
+use nalgebra::{Isometry3, Point3, Translation3, Vector3};
 
 use super::RenderError;
-use crate::robot::GripperModel;
-use crate::synth::camera::check_pose;
+use crate::model::pose::{pose_is_rigid, rot_x};
+use crate::robot::body::{self, PlacedSolid, Shape};
 use crate::synth::scene::{
-    BrickView, FrameScene, GripperView, PLATE_THICKNESS_M, Plate, STUD_HEIGHT_M, STUD_RADIUS_M,
-    Table, Workspace,
+    ArmView, BrickView, FrameScene, GripperView, PLATE_THICKNESS_M, Plate, STUD_HEIGHT_M,
+    STUD_RADIUS_M, Table, Workspace,
 };
 
-/// Facets of a stud or flange cylinder.
+/// Facets of a stud cylinder.
 pub const CYLINDER_SIDES: usize = 12;
+/// Facets around a smooth cylinder or capsule (arm links, the gripper's flange).
+pub const LINK_SIDES: usize = 24;
+/// Latitude bands on each hemisphere of a capsule.
+pub const CAPSULE_BANDS: usize = 4;
 /// Thickness drawn for the table top (m).
 pub const TABLE_THICKNESS_M: f64 = 0.04;
 /// Most studs along one side of a plate.
@@ -53,67 +61,15 @@ impl Material {
     }
 }
 
-/// One triangle in the optical frame with its outward unit normal.
+/// One triangle in the optical frame with its outward unit face normal (what back-face
+/// culling tests) and, on a curved surface, the unit surface normals at its vertices (what
+/// smooth shading interpolates; `None` on a flat face, shaded by the face normal).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Triangle {
     pub p: [Vector3<f32>; 3],
     pub normal: Vector3<f32>,
+    pub vertex_normals: Option<[Vector3<f32>; 3]>,
     pub material: Material,
-}
-
-/// Gripper body sizes (m) in the TCP frame, for one model.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct GripperDims {
-    /// Finger (pad) width along TCP x.
-    pub finger_width_m: f64,
-    /// Finger thickness along TCP y (outwards from the pad face).
-    pub finger_thickness_m: f64,
-    /// Fingertip: TCP z of the finger's lower end (the pad reaches this far past the TCP).
-    pub finger_tip_z_m: f64,
-    /// TCP z where the fingers meet the palm (negative: above the TCP).
-    pub palm_bottom_z_m: f64,
-    /// TCP z of the palm's top, where the flange starts.
-    pub palm_top_z_m: f64,
-    pub palm_size_m: [f64; 2],
-    pub flange_radius_m: f64,
-    /// TCP z of the flange face (robot side).
-    pub flange_z_m: f64,
-    pub finger_rgb: [u8; 3],
-    pub palm_rgb: [u8; 3],
-    pub flange_rgb: [u8; 3],
-}
-
-/// Dimensions of each gripper model, after their data sheets (rounded; the 2F-85 TCP sits
-/// 0.15 m from the flange, the Franka Hand's 0.1034 m). Pads are 40 mm long, centred on the TCP.
-pub fn gripper_dims(model: GripperModel) -> GripperDims {
-    match model {
-        GripperModel::Robotiq2F85 => GripperDims {
-            finger_width_m: 0.022,
-            finger_thickness_m: 0.008,
-            finger_tip_z_m: 0.02,
-            palm_bottom_z_m: -0.06,
-            palm_top_z_m: -0.14,
-            palm_size_m: [0.075, 0.13],
-            flange_radius_m: 0.0375,
-            flange_z_m: -0.15,
-            finger_rgb: [30, 30, 34],
-            palm_rgb: [55, 55, 60],
-            flange_rgb: [150, 150, 155],
-        },
-        GripperModel::PandaHand => GripperDims {
-            finger_width_m: 0.02,
-            finger_thickness_m: 0.008,
-            finger_tip_z_m: 0.02,
-            palm_bottom_z_m: -0.045,
-            palm_top_z_m: -0.0934,
-            palm_size_m: [0.06, 0.2],
-            flange_radius_m: 0.0315,
-            flange_z_m: -0.1034,
-            finger_rgb: [70, 70, 75],
-            palm_rgb: [228, 228, 224],
-            flange_rgb: [150, 150, 155],
-        },
-    }
 }
 
 /// Collects triangles, transforming from a local frame into the optical frame.
@@ -203,8 +159,193 @@ impl MeshSink<'_> {
         self.out.push(Triangle {
             p,
             normal,
+            vertex_normals: None,
             material,
         });
+    }
+
+    /// A curved-surface triangle from local points and their unit surface normals: its face
+    /// normal from the points, turned to the side the surface normals are on. A degenerate
+    /// triangle (a capsule's pole) is left out.
+    fn push_smooth_triangle(
+        &mut self,
+        optical_from_local: &Isometry3<f64>,
+        p: [Point3<f64>; 3],
+        n: [Vector3<f64>; 3],
+        material: Material,
+    ) {
+        let face = (p[1] - p[0]).cross(&(p[2] - p[0]));
+        let Some(face) = face.try_normalize(1e-12) else {
+            return;
+        };
+        let face = if face.dot(&(n[0] + n[1] + n[2])) < 0.0 {
+            -face
+        } else {
+            face
+        };
+        self.out.push(Triangle {
+            p: p.map(|q| to_f32(&(optical_from_local * q).coords)),
+            normal: to_f32(&(optical_from_local.rotation * face)),
+            vertex_normals: Some(n.map(|v| to_f32(&(optical_from_local.rotation * v)))),
+            material,
+        });
+    }
+
+    /// A smooth quad `a0 a1 b1 b0` as two triangles, each vertex with its surface normal.
+    fn push_smooth_quad(
+        &mut self,
+        optical_from_local: &Isometry3<f64>,
+        p: [Point3<f64>; 4],
+        n: [Vector3<f64>; 4],
+        material: Material,
+    ) {
+        self.push_smooth_triangle(
+            optical_from_local,
+            [p[0], p[1], p[2]],
+            [n[0], n[1], n[2]],
+            material,
+        );
+        self.push_smooth_triangle(
+            optical_from_local,
+            [p[0], p[2], p[3]],
+            [n[0], n[2], n[3]],
+            material,
+        );
+    }
+
+    /// The flat disc inside `rim` facing `outward` (unit), as a fan.
+    fn push_disc(
+        &mut self,
+        optical_from_local: &Isometry3<f64>,
+        rim: &[Point3<f64>; LINK_SIDES],
+        outward: Vector3<f64>,
+        material: Material,
+    ) {
+        let n = to_f32(&(optical_from_local.rotation * outward));
+        let rim = rim.map(|q| to_f32(&(optical_from_local * q).coords));
+        for k in 1..LINK_SIDES - 1 {
+            self.push_triangle([rim[0], rim[k], rim[k + 1]], n, material);
+        }
+    }
+
+    /// A smooth cylinder or capsule of `radius_m` around the segment `from`–`to` of the local
+    /// frame `base_from_local`: flat end discs on a cylinder, hemispheres on a capsule.
+    /// Nothing for a zero-length axis.
+    pub fn push_round(
+        &mut self,
+        base_from_local: &Isometry3<f64>,
+        radius_m: f64,
+        [from, to]: [Point3<f64>; 2],
+        capped_round: bool,
+        material: Material,
+    ) {
+        let Some(axis) = (to - from).try_normalize(1e-12) else {
+            return;
+        };
+        let optical_from_local = self.optical_from_base * base_from_local;
+        let helper = if axis.x.abs() < 0.9 {
+            Vector3::x()
+        } else {
+            Vector3::y()
+        };
+        let u = axis.cross(&helper).normalize();
+        let v = axis.cross(&u);
+        let radial: [Vector3<f64>; LINK_SIDES] = std::array::from_fn(|k| {
+            let a = std::f64::consts::TAU * k as f64 / LINK_SIDES as f64;
+            u * a.cos() + v * a.sin()
+        });
+        let ring = |centre: Point3<f64>| radial.map(|n| centre + n * radius_m);
+        let (bottom, top) = (ring(from), ring(to));
+        for k in 0..LINK_SIDES {
+            let j = (k + 1) % LINK_SIDES;
+            self.push_smooth_quad(
+                &optical_from_local,
+                [bottom[k], bottom[j], top[j], top[k]],
+                [radial[k], radial[j], radial[j], radial[k]],
+                material,
+            );
+        }
+        if capped_round {
+            self.push_hemisphere(&optical_from_local, to, axis, &radial, radius_m, material);
+            self.push_hemisphere(
+                &optical_from_local,
+                from,
+                -axis,
+                &radial,
+                radius_m,
+                material,
+            );
+        } else {
+            self.push_disc(&optical_from_local, &top, axis, material);
+            self.push_disc(&optical_from_local, &bottom, -axis, material);
+        }
+    }
+
+    /// A hemisphere of `radius_m` on `centre`, bulging along the unit `pole`, in
+    /// [`CAPSULE_BANDS`] latitude bands from the equator (`radial`) to the pole.
+    fn push_hemisphere(
+        &mut self,
+        optical_from_local: &Isometry3<f64>,
+        centre: Point3<f64>,
+        pole: Vector3<f64>,
+        radial: &[Vector3<f64>; LINK_SIDES],
+        radius_m: f64,
+        material: Material,
+    ) {
+        let normals_at = |band: usize| {
+            let lat = std::f64::consts::FRAC_PI_2 * band as f64 / CAPSULE_BANDS as f64;
+            radial.map(|r| r * lat.cos() + pole * lat.sin())
+        };
+        let mut lower = normals_at(0);
+        for band in 1..=CAPSULE_BANDS {
+            let upper = normals_at(band);
+            for k in 0..LINK_SIDES {
+                let j = (k + 1) % LINK_SIDES;
+                let n = [lower[k], lower[j], upper[j], upper[k]];
+                let p = n.map(|v| centre + v * radius_m);
+                self.push_smooth_quad(optical_from_local, p, n, material);
+            }
+            lower = upper;
+        }
+    }
+
+    /// One of the arm's solids.
+    pub fn push_solid(&mut self, solid: &PlacedSolid) {
+        let material = Material::matte(solid.rgb);
+        let pose = &solid.base_from_link;
+        match solid.shape {
+            Shape::Cylinder {
+                radius_m,
+                from_m,
+                to_m,
+            } => self.push_round(
+                pose,
+                radius_m,
+                [from_m, to_m].map(Point3::from),
+                false,
+                material,
+            ),
+            Shape::Capsule {
+                radius_m,
+                from_m,
+                to_m,
+            } => self.push_round(
+                pose,
+                radius_m,
+                [from_m, to_m].map(Point3::from),
+                true,
+                material,
+            ),
+            Shape::Cuboid { min_m, max_m } => self.push_box(pose, min_m, max_m, material),
+        }
+    }
+
+    /// The arm: every solid of [`body::solids`] at forward kinematics. Nothing for joint values
+    /// [`check_frame_scene`] rejects.
+    pub fn push_arm(&mut self, arm: &ArmView) {
+        for solid in body::placed_solids(arm.robot, &arm.q_rad).unwrap_or_default() {
+            self.push_solid(&solid);
+        }
     }
 
     /// The table top as a slab of [`TABLE_THICKNESS_M`] below `top_z_m`.
@@ -267,28 +408,46 @@ impl MeshSink<'_> {
         }
     }
 
-    /// The gripper: two finger boxes with their pad faces at TCP y = ±opening/2, the palm
-    /// above them and the flange above the palm.
+    /// The gripper: two fingers with their pad faces at TCP y = ±opening/2 (the 2F-85's pads
+    /// hang from a linkage bar to its pivot on the palm, the hand's fingers run straight up to
+    /// the palm), the palm above them and the flange above the palm.
     pub fn push_gripper(&mut self, gripper: &GripperView) {
-        let d = gripper_dims(gripper.model);
+        let d = gripper.model.dims();
         let pose = &gripper.base_from_tcp;
         let half_open = 0.5 * gripper.opening_m;
         let fx = 0.5 * d.finger_width_m;
-        let finger = Material::matte(d.finger_rgb);
-        let z = [d.palm_bottom_z_m, d.finger_tip_z_m];
         let t = d.finger_thickness_m;
-        self.push_box(
-            pose,
-            [-fx, -half_open - t, z[0]],
-            [fx, -half_open, z[1]],
-            finger,
-        );
-        self.push_box(
-            pose,
-            [-fx, half_open, z[0]],
-            [fx, half_open + t, z[1]],
-            finger,
-        );
+        let finger = Material::matte(d.finger_rgb);
+        for side in [-1.0, 1.0] {
+            let (inner, outer) = (side * half_open, side * (half_open + t));
+            let (y0, y1) = (inner.min(outer), inner.max(outer));
+            self.push_box(
+                pose,
+                [-fx, y0, d.pad_top_z_m],
+                [fx, y1, d.finger_tip_z_m],
+                finger,
+            );
+            match d.linkage_pivot_half_span_m {
+                None => self.push_box(
+                    pose,
+                    [-fx, y0, d.palm_bottom_z_m],
+                    [fx, y1, d.pad_top_z_m],
+                    finger,
+                ),
+                Some(pivot_m) => {
+                    let pad_top = [0.5 * (y0 + y1), d.pad_top_z_m];
+                    let pivot = [side * pivot_m, d.palm_bottom_z_m];
+                    let bar = pose * linkage_bar_frame(pad_top, pivot);
+                    let half_len = 0.5 * (pivot[0] - pad_top[0]).hypot(pivot[1] - pad_top[1]);
+                    self.push_box(
+                        &bar,
+                        [-fx, -0.5 * t, -half_len],
+                        [fx, 0.5 * t, half_len],
+                        finger,
+                    );
+                }
+            }
+        }
         let [px, py] = d.palm_size_m.map(|s| 0.5 * s);
         self.push_box(
             pose,
@@ -296,15 +455,29 @@ impl MeshSink<'_> {
             [px, py, d.palm_bottom_z_m],
             Material::plastic(d.palm_rgb),
         );
-        self.push_cylinder(
+        self.push_round(
             pose,
-            [0.0, 0.0],
             d.flange_radius_m,
-            d.palm_top_z_m,
-            d.flange_z_m,
+            [
+                Point3::new(0.0, 0.0, d.palm_top_z_m),
+                Point3::new(0.0, 0.0, d.flange_z_m),
+            ],
+            false,
             Material::plastic(d.flange_rgb),
         );
     }
+}
+
+/// `tcp_from_bar` of a bar in the TCP's y–z plane from `a` to `b` (both `[y, z]`): centred
+/// between them, its z along the bar.
+fn linkage_bar_frame(a: [f64; 2], b: [f64; 2]) -> Isometry3<f64> {
+    let (dy, dz) = (b[0] - a[0], b[1] - a[1]);
+    // Rx(θ) takes z to (0, −sin θ, cos θ).
+    let angle = (-dy).atan2(dz);
+    Isometry3::from_parts(
+        Translation3::new(0.0, 0.5 * (a[0] + b[0]), 0.5 * (a[1] + b[1])),
+        rot_x(angle),
+    )
 }
 
 fn to_f32(v: &Vector3<f64>) -> Vector3<f32> {
@@ -324,7 +497,7 @@ pub fn workspace_triangles(ws: &Workspace, optical_from_base: Isometry3<f64>) ->
     out
 }
 
-/// Triangles of what moves in one frame (bricks, gripper), appended to `out`.
+/// Triangles of what moves in one frame (bricks, arm, gripper), appended to `out`.
 pub fn frame_triangles(
     scene: &FrameScene,
     optical_from_base: Isometry3<f64>,
@@ -337,8 +510,19 @@ pub fn frame_triangles(
     for brick in &scene.bricks {
         sink.push_brick(brick);
     }
+    if let Some(arm) = &scene.arm {
+        sink.push_arm(arm);
+    }
     if let Some(gripper) = &scene.gripper {
         sink.push_gripper(gripper);
+    }
+}
+
+fn check_pose(what: &'static str, pose: &Isometry3<f64>) -> Result<(), RenderError> {
+    if pose_is_rigid(pose) {
+        Ok(())
+    } else {
+        Err(RenderError::BadPose { what })
     }
 }
 
@@ -394,6 +578,9 @@ pub fn check_frame_scene(scene: &FrameScene) -> Result<(), RenderError> {
             index,
             source: Box::new(source),
         })?;
+    }
+    if let Some(arm) = &scene.arm {
+        body::base_from_links(arm.robot, &arm.q_rad).map_err(RenderError::Arm)?;
     }
     if let Some(gripper) = &scene.gripper {
         check_gripper(gripper)?;
@@ -463,6 +650,67 @@ mod tests {
             let face = (t.p[1] - t.p[0]).cross(&(t.p[2] - t.p[0]));
             assert!(face.cross(&t.normal).norm() < 1e-4, "normal ⟂ face");
         }
+    }
+
+    #[test]
+    fn smooth_cylinder_and_capsule_carry_outward_surface_normals() {
+        let pose = Isometry3::translation(0.3, -0.1, 0.2) * rot_x(0.7);
+        let ends = [Point3::new(0.0, 0.0, -0.1), Point3::new(0.05, 0.0, 0.2)];
+        let axis = (ends[1] - ends[0]).normalize();
+        let r = 0.04;
+        for round in [false, true] {
+            let tris = count_for(|s| s.push_round(&pose, r, ends, round, Material::matte([9; 3])));
+            let smooth: Vec<_> = tris.iter().filter(|t| t.vertex_normals.is_some()).collect();
+            let sides = 2 * LINK_SIDES;
+            let expected = if round {
+                // Each hemisphere: two triangles a quad, less the one per pole quad that vanishes.
+                sides + 2 * (2 * CAPSULE_BANDS - 1) * LINK_SIDES
+            } else {
+                sides
+            };
+            assert_eq!(smooth.len(), expected, "round {round}");
+            assert_eq!(
+                tris.len() - smooth.len(),
+                if round { 0 } else { 2 * (LINK_SIDES - 2) }
+            );
+            for t in &smooth {
+                let ns = t.vertex_normals.unwrap();
+                for (p, n) in t.p.iter().zip(ns) {
+                    // Back in the local frame: the normal points from the axis (or the end
+                    // centre) through the vertex, and the vertex lies at the radius.
+                    let local = pose.inverse() * Point3::new(p.x as f64, p.y as f64, p.z as f64);
+                    let n_local = pose.inverse().rotation * n.map(|c| c as f64);
+                    let along = (local - ends[0])
+                        .dot(&axis)
+                        .clamp(0.0, (ends[1] - ends[0]).norm());
+                    let centre = ends[0] + axis * along;
+                    let out = (local - centre).normalize();
+                    assert!(
+                        (out - n_local).norm() < 1e-5,
+                        "normal {n_local:?} vs {out:?}"
+                    );
+                    assert!(((local - centre).norm() - r).abs() < 1e-6);
+                    assert!(
+                        t.normal.dot(&n) > 0.0,
+                        "face normal on the side of the surface's"
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn linkage_bar_runs_from_pad_to_pivot() {
+        let (a, b) = ([0.016, -0.02], [0.03, -0.06]);
+        let frame = linkage_bar_frame(a, b);
+        let half = 0.5 * (b[0] - a[0]).hypot(b[1] - a[1]);
+        let end = frame * Point3::new(0.0, 0.0, half);
+        let start = frame * Point3::new(0.0, 0.0, -half);
+        assert!(
+            (end - Point3::new(0.0, b[0], b[1])).norm() < 1e-12,
+            "{end:?}"
+        );
+        assert!((start - Point3::new(0.0, a[0], a[1])).norm() < 1e-12);
     }
 
     #[test]

@@ -4,18 +4,21 @@
 //! behind them, [`RenderConfig`], [`RgbdFrame`] and [`RenderError`]. It is a small hand-written
 //! CPU z-buffer rasteriser: no Rust crate does a small, dependency-light CPU z-buffer well
 //! (the software renderers found are either GPU APIs behind a software fallback or toy
-//! line-drawers), and what is needed is narrow — flat-shaded boxes and cylinders at one fixed
+//! line-drawers), and what is needed is narrow — boxes, cylinders and capsules at one fixed
 //! camera, a few ms a frame.
 //!
-//! - [`mesh`]: scene → triangles in the optical frame (boxes; studs as 12-sided cylinders);
+//! - [`mesh`]: scene → triangles in the optical frame (boxes; studs as 12-sided cylinders; the
+//!   arm's links from [`crate::robot::body`] at forward kinematics and the gripper's flange as
+//!   smooth cylinders and capsules);
 //! - [`raster`]: near-plane clipping, edge-function rasterisation, z-buffer, Lambert +
-//!   ambient, Blinn-Phong highlights on plastic when [`RenderConfig::specular`] is on;
+//!   ambient (per face on flat faces, per pixel from interpolated normals on curved ones),
+//!   Blinn-Phong highlights on plastic when [`RenderConfig::specular`] is on;
 //! - [`glare`]: bright blobs composited over the colour, the depth left as the surface's;
 //! - [`noise`]: the D435-like depth noise ([`DepthNoise`]) and the conversion to millimetres.
 //!
 //! **Static cache.** The camera is fixed, so [`Renderer::new`] rasterises the workspace (table,
 //! plates and their hundreds of studs) once; each frame starts from a copy of those buffers and
-//! draws only the bricks and the gripper over it. That is exact: a z-buffer's result does not
+//! draws only the bricks, the arm and the gripper over it. That is exact: a z-buffer's result does not
 //! depend on the order in which opaque triangles are drawn (up to ties on shared edges).
 //!
 //! **Background.** Beyond the table the image shows [`BACKGROUND_RGB`] (a dim grey floor) with
@@ -52,6 +55,8 @@ use rayon::prelude::*;
 
 pub use noise::DepthNoise;
 
+use crate::model::camera::CameraError;
+use crate::robot::RobotError;
 use crate::synth::camera::CameraModel;
 use crate::synth::scene::{FrameScene, Workspace};
 use mesh::Triangle;
@@ -95,14 +100,10 @@ pub struct RgbdFrame {
 /// Why a frame could not be rendered.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum RenderError {
-    #[error("image size {width}x{height} out of range (1..={max_side} px a side)")]
-    ImageSize {
-        width: u32,
-        height: u32,
-        max_side: u32,
-    },
-    #[error("camera {name} = {value} is not a finite positive value")]
-    InvalidCamera { name: &'static str, value: f64 },
+    #[error(transparent)]
+    Camera(#[from] CameraError),
+    #[error("arm: {0}")]
+    Arm(RobotError),
     #[error("{what} is not a finite rigid pose")]
     BadPose { what: &'static str },
     #[error("{what} = {value} out of range (finite, > 0, at most 100 m)")]
@@ -145,15 +146,16 @@ impl Renderer {
         mesh::check_workspace(ws)?;
         let optical_from_base = cam.base_from_optical.inverse();
         let light = optical_from_base.rotation * Vector3::from(LIGHT_IN_BASE).normalize();
+        let k = &cam.intrinsics;
         let view = View {
-            fx: cam.fx as f32,
-            fy: cam.fy as f32,
-            cx: cam.cx as f32,
-            cy: cam.cy as f32,
+            fx: k.fx as f32,
+            fy: k.fy as f32,
+            cx: k.cx as f32,
+            cy: k.cy as f32,
             light: light.map(|c| c as f32),
             specular: cfg.specular,
         };
-        let (w, h) = (cam.width as usize, cam.height as usize);
+        let (w, h) = (k.width as usize, k.height as usize);
         let mut static_layer = Framebuffer::new(w, h, BACKGROUND_RGB);
         let triangles = mesh::workspace_triangles(ws, optical_from_base);
         raster::draw_triangles(&mut static_layer, &triangles, &view);
@@ -186,8 +188,8 @@ impl Renderer {
         let focal_px = self.view.fx.min(self.view.fy);
         let depth_mm = noise::depth_to_mm(&fb, &self.cfg.depth_noise, focal_px, &mut rng);
         Ok(RgbdFrame {
-            width: self.cam.width,
-            height: self.cam.height,
+            width: self.cam.intrinsics.width,
+            height: self.cam.intrinsics.height,
             rgb: fb.rgb,
             depth_mm,
         })

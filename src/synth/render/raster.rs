@@ -3,11 +3,14 @@
 //! This module owns [`Framebuffer`] (colour, optical-z depth in metres — what a RealSense
 //! reports, z, not ray length — and the cosine of the incidence angle the depth noise needs)
 //! and [`draw_triangles`]: back-face culling by the face normal, clipping against the near
-//! plane [`NEAR_M`], projection, a bounding-rectangle scan with incremental edge functions and
-//! perspective-correct depth (1/z is affine in screen space, so planar faces get exact z).
-//! Pixels are sampled at their centres, which sit at integer coordinates (OpenCV convention).
-//! Shading is flat Lambert with one fixed directional light plus ambient; shiny materials get a
-//! per-pixel Blinn-Phong highlight when specular rendering is on.
+//! plane [`NEAR_M`], projection, a scan of each row's span inside the triangle with incremental
+//! edge functions and perspective-correct depth (1/z is affine in screen space, so planar faces
+//! get exact z). Pixels are sampled at their centres, which sit at integer coordinates (OpenCV
+//! convention). Shading is Lambert with one fixed directional light plus ambient: flat faces by
+//! their face normal, curved surfaces (triangles with vertex normals) per pixel by the
+//! perspective-correct interpolation of their vertex normals, so a cylinder darkens smoothly
+//! towards its silhouette with no facets. Shiny materials get a per-pixel Blinn-Phong highlight
+//! when specular rendering is on.
 
 use nalgebra::Vector3;
 
@@ -66,12 +69,13 @@ pub struct View {
     pub specular: bool,
 }
 
-/// A screen-space vertex: pixel coordinates and 1/z.
+/// A screen-space vertex: pixel coordinates, 1/z and the shading normal (optical frame).
 #[derive(Debug, Clone, Copy)]
 struct ScreenVertex {
     x: f32,
     y: f32,
     inv_z: f32,
+    normal: Vector3<f32>,
 }
 
 /// Draws every triangle into `fb` with the z-test.
@@ -86,16 +90,18 @@ fn draw_triangle(fb: &mut Framebuffer, tri: &Triangle, view: &View) {
     if tri.normal.dot(&tri.p[0]) >= 0.0 {
         return;
     }
-    let mut clipped = [Vector3::zeros(); 4];
-    let count = clip_near(&tri.p, &mut clipped);
+    let normals = tri.vertex_normals.unwrap_or([tri.normal; 3]);
+    let mut clipped = [(Vector3::zeros(), Vector3::zeros()); 4];
+    let count = clip_near(&tri.p, &normals, &mut clipped);
     if count < 3 {
         return;
     }
     let shade = FaceShade::new(tri, view);
-    let project = |p: &Vector3<f32>| ScreenVertex {
+    let project = |(p, n): &(Vector3<f32>, Vector3<f32>)| ScreenVertex {
         x: view.fx * p.x / p.z + view.cx,
         y: view.fy * p.y / p.z + view.cy,
         inv_z: 1.0 / p.z,
+        normal: *n,
     };
     let v0 = project(&clipped[0]);
     for k in 1..count - 1 {
@@ -104,54 +110,73 @@ fn draw_triangle(fb: &mut Framebuffer, tri: &Triangle, view: &View) {
     }
 }
 
-/// Sutherland–Hodgman against z >= [`NEAR_M`]: writes 0, 3 or 4 vertices, returns how many.
-fn clip_near(p: &[Vector3<f32>; 3], out: &mut [Vector3<f32>; 4]) -> usize {
-    let mut n = 0;
+/// Sutherland–Hodgman against z >= [`NEAR_M`], carrying each vertex's normal along: writes 0,
+/// 3 or 4 (point, normal) pairs, returns how many.
+fn clip_near(
+    p: &[Vector3<f32>; 3],
+    n: &[Vector3<f32>; 3],
+    out: &mut [(Vector3<f32>, Vector3<f32>); 4],
+) -> usize {
+    let mut count = 0;
     for i in 0..3 {
-        let a = p[i];
-        let b = p[(i + 1) % 3];
+        let j = (i + 1) % 3;
+        let (a, b) = (p[i], p[j]);
         let a_in = a.z >= NEAR_M;
         let b_in = b.z >= NEAR_M;
         if a_in {
-            out[n] = a;
-            n += 1;
+            out[count] = (a, n[i]);
+            count += 1;
         }
-        if a_in != b_in && n < 4 {
+        if a_in != b_in && count < 4 {
             let t = (NEAR_M - a.z) / (b.z - a.z);
-            out[n] = a + (b - a) * t;
-            n += 1;
+            out[count] = (a + (b - a) * t, n[i] + (n[j] - n[i]) * t);
+            count += 1;
         }
     }
-    n
+    count
 }
 
 /// Per-face shading constants.
 struct FaceShade {
-    /// Colour after ambient + Lambert (0–255).
+    /// Material colour (0–255).
+    rgb: [f32; 3],
+    /// Colour after ambient + Lambert by the face normal (flat faces).
     lit: [f32; 3],
     normal: Vector3<f32>,
+    smooth: bool,
     shiny: bool,
 }
 
 impl FaceShade {
     fn new(tri: &Triangle, view: &View) -> Self {
-        let lambert = AMBIENT + DIFFUSE * tri.normal.dot(&view.light).max(0.0);
+        let rgb = tri.material.rgb;
         FaceShade {
-            lit: tri.material.rgb.map(|c| c * lambert),
+            rgb,
+            lit: rgb.map(|c| c * lambert(&tri.normal, &view.light)),
             normal: tri.normal,
+            smooth: tri.vertex_normals.is_some(),
             shiny: view.specular && tri.material.shiny,
         }
     }
 
-    /// Colour and |cos incidence| at the pixel whose normalised ray is `ray` (z = 1).
-    fn at(&self, ray: Vector3<f32>, light: &Vector3<f32>) -> ([u8; 3], f32) {
+    /// Colour and |cos incidence| at the pixel whose ray is `ray` (z = 1), with the surface
+    /// normal `normal` there (unit) on a curved surface, the face normal on a flat one.
+    fn at(
+        &self,
+        ray: Vector3<f32>,
+        normal: Option<Vector3<f32>>,
+        light: &Vector3<f32>,
+    ) -> ([u8; 3], f32) {
+        let (normal, mut rgb) = match normal {
+            Some(n) => (n, self.rgb.map(|c| c * lambert(&n, light))),
+            None => (self.normal, self.lit),
+        };
         let inv_len = 1.0 / ray.norm();
-        let cos_incidence = (self.normal.dot(&ray) * inv_len).abs();
-        let mut rgb = self.lit;
+        let cos_incidence = (normal.dot(&ray) * inv_len).abs();
         if self.shiny {
             // Blinn-Phong: half vector between light and eye (eye = −ray).
             let half = (light - ray * inv_len).normalize();
-            let s = self.normal.dot(&half).max(0.0);
+            let s = normal.dot(&half).max(0.0);
             let s2 = s * s;
             let s8 = (s2 * s2) * (s2 * s2);
             let s32 = (s8 * s8) * (s8 * s8);
@@ -163,6 +188,11 @@ impl FaceShade {
             cos_incidence,
         )
     }
+}
+
+/// Ambient plus Lambert for the unit normal `n`.
+fn lambert(n: &Vector3<f32>, light: &Vector3<f32>) -> f32 {
+    AMBIENT + DIFFUSE * n.dot(light).max(0.0)
 }
 
 fn edge(a: &ScreenVertex, b: &ScreenVertex, x: f32, y: f32) -> f32 {
@@ -191,6 +221,8 @@ fn raster_screen_triangle(
     let step_x = [v[1].y - v[2].y, v[2].y - v[0].y, v[0].y - v[1].y];
     let step_y = [v[2].x - v[1].x, v[0].x - v[2].x, v[1].x - v[0].x];
     let inv_z = [v[0].inv_z, v[1].inv_z, v[2].inv_z];
+    // Vertex normals over z: their weighted sum is the perspective-correct normal up to scale.
+    let n_over_z = [0, 1, 2].map(|k| v[k].normal * v[k].inv_z);
     let (fx0, fy0) = (x0 as f32, y0 as f32);
     let mut row_w = [
         edge(&v[1], &v[2], fx0, fy0),
@@ -198,30 +230,57 @@ fn raster_screen_triangle(
         edge(&v[0], &v[1], fx0, fy0),
     ];
     for row in y0..=y1 {
-        let mut w = row_w;
         let ray_y = (row as f32 - view.cy) / view.fy;
         let base = row * fb.width;
-        for col in x0..=x1 {
-            if w[0] >= 0.0 && w[1] >= 0.0 && w[2] >= 0.0 {
-                let iz = (w[0] * inv_z[0] + w[1] * inv_z[1] + w[2] * inv_z[2]) * inv_area;
-                let i = base + col;
-                let z = 1.0 / iz;
-                if z < fb.depth_m[i] && z >= NEAR_M {
-                    let ray = Vector3::new((col as f32 - view.cx) / view.fx, ray_y, 1.0);
-                    let (rgb, cos) = shade.at(ray, &view.light);
-                    fb.depth_m[i] = z;
-                    fb.cos_incidence[i] = cos;
-                    fb.rgb[3 * i..3 * i + 3].copy_from_slice(&rgb);
+        if let Some((c0, c1)) = row_span(&row_w, &step_x, x1 - x0) {
+            let mut w = [0, 1, 2].map(|k| row_w[k] + step_x[k] * c0 as f32);
+            for col in x0 + c0..=x0 + c1 {
+                if w[0] >= 0.0 && w[1] >= 0.0 && w[2] >= 0.0 {
+                    let iz = (w[0] * inv_z[0] + w[1] * inv_z[1] + w[2] * inv_z[2]) * inv_area;
+                    let i = base + col;
+                    let z = 1.0 / iz;
+                    if z < fb.depth_m[i] && z >= NEAR_M {
+                        let ray = Vector3::new((col as f32 - view.cx) / view.fx, ray_y, 1.0);
+                        let normal = shade.smooth.then(|| {
+                            (n_over_z[0] * w[0] + n_over_z[1] * w[1] + n_over_z[2] * w[2])
+                                .try_normalize(1e-12)
+                                .unwrap_or(shade.normal)
+                        });
+                        let (rgb, cos) = shade.at(ray, normal, &view.light);
+                        fb.depth_m[i] = z;
+                        fb.cos_incidence[i] = cos;
+                        fb.rgb[3 * i..3 * i + 3].copy_from_slice(&rgb);
+                    }
                 }
-            }
-            for (wk, s) in w.iter_mut().zip(step_x) {
-                *wk += s;
+                for (wk, s) in w.iter_mut().zip(step_x) {
+                    *wk += s;
+                }
             }
         }
         for (wk, s) in row_w.iter_mut().zip(step_y) {
             *wk += s;
         }
     }
+}
+
+/// The columns (offsets from the rectangle's left, at most `last`) of one row where every edge
+/// weight can be >= 0, with a pixel of slack on each side (the per-pixel test decides); `None`
+/// when there are none. Weight k at offset d is `row_w[k] + step_x[k] · d`.
+fn row_span(row_w: &[f32; 3], step_x: &[f32; 3], last: usize) -> Option<(usize, usize)> {
+    let (mut lo, mut hi) = (0.0f32, last as f32);
+    for (&w, &s) in row_w.iter().zip(step_x) {
+        if s > 0.0 {
+            lo = lo.max((-w / s).floor() - 1.0);
+        } else if s < 0.0 {
+            hi = hi.min((w / -s).ceil() + 1.0);
+        } else if w < 0.0 {
+            return None;
+        }
+    }
+    // NaN bounds (a degenerate edge) leave the whole row to the per-pixel test.
+    let lo = if lo.is_nan() { 0.0 } else { lo };
+    let hi = if hi.is_nan() { last as f32 } else { hi };
+    (lo <= hi).then(|| (lo as usize, (hi as usize).min(last)))
 }
 
 /// Pixel rectangle covering the triangle, clamped to the image; `None` when off-screen.
@@ -280,11 +339,13 @@ mod tests {
             Triangle {
                 p: [c[0], c[1], c[2]],
                 normal,
+                vertex_normals: None,
                 material,
             },
             Triangle {
                 p: [c[0], c[3], c[2]],
                 normal,
+                vertex_normals: None,
                 material,
             },
         ]
@@ -308,6 +369,87 @@ mod tests {
     }
 
     #[test]
+    fn row_span_keeps_every_covered_pixel() {
+        // A thin diagonal triangle over a 200 px wide rectangle: the span per row is short,
+        // and scanning only it covers the same pixels as scanning the whole row.
+        let mut fb = Framebuffer::new(200, 200, [0, 0, 0]);
+        let material = Material::matte([200, 200, 200]);
+        let tri = Triangle {
+            p: [
+                Vector3::new(-0.5, -0.5, 1.0),
+                Vector3::new(0.5, 0.45, 1.0),
+                Vector3::new(0.5, 0.5, 1.0),
+            ],
+            normal: Vector3::new(0.0, 0.0, -1.0),
+            vertex_normals: None,
+            material,
+        };
+        let v = View {
+            fx: 200.0,
+            fy: 200.0,
+            cx: 100.0,
+            cy: 100.0,
+            ..view()
+        };
+        draw_triangles(&mut fb, &[tri], &v);
+        let inside = |x: f32, y: f32| {
+            // Pixel centre (x, y) against the projected triangle (0,0), (200,190), (200,200).
+            let e =
+                |ax: f32, ay: f32, bx: f32, by: f32| (bx - ax) * (y - ay) - (by - ay) * (x - ax);
+            let w = [
+                e(200.0, 190.0, 200.0, 200.0),
+                e(200.0, 200.0, 0.0, 0.0),
+                e(0.0, 0.0, 200.0, 190.0),
+            ];
+            w.iter().all(|&c| c >= 0.0) || w.iter().all(|&c| c <= 0.0)
+        };
+        let mut expected = 0;
+        for y in 0..200 {
+            for x in 0..200 {
+                let drawn = fb.depth_m[y * 200 + x].is_finite();
+                let want = inside(x as f32, y as f32);
+                expected += usize::from(want);
+                assert_eq!(drawn, want, "pixel ({x}, {y})");
+            }
+        }
+        assert!(expected > 500);
+        assert_eq!(row_span(&[-1.0, 0.0, 0.0], &[0.0, 1.0, 1.0], 10), None);
+        assert_eq!(
+            row_span(&[-2.5, 5.0, 0.0], &[1.0, -1.0, 0.0], 10),
+            Some((1, 6))
+        );
+    }
+
+    #[test]
+    fn smooth_normals_shade_per_pixel_and_flat_faces_do_not() {
+        // One facing square, its vertex normals tilted apart along x: the shade changes across
+        // it when smooth, and is one colour when flat.
+        let light = Vector3::new(0.6, 0.0, -0.8);
+        let v = View { light, ..view() };
+        let row = |vertex_normals: Option<[Vector3<f32>; 3]>| {
+            let mut fb = Framebuffer::new(100, 100, [0, 0, 0]);
+            let mut tris = facing_square(1.0, 0.3, [200, 200, 200]);
+            for t in &mut tris {
+                t.vertex_normals =
+                    vertex_normals.map(|_| t.p.map(|p| Vector3::new(p.x, 0.0, -1.0).normalize()));
+            }
+            draw_triangles(&mut fb, &tris, &v);
+            // Every 4th pixel: at least one grey level apart where the shading is smooth.
+            (30..=70)
+                .step_by(4)
+                .map(|x| fb.rgb[3 * (50 * 100 + x)])
+                .collect::<Vec<u8>>()
+        };
+        let flat = row(None);
+        assert!(flat.iter().all(|&c| c == flat[0]), "{flat:?}");
+        let smooth = row(Some([Vector3::zeros(); 3]));
+        assert!(
+            smooth.windows(2).all(|w| w[1] > w[0]),
+            "brighter towards the light: {smooth:?}"
+        );
+    }
+
+    #[test]
     fn back_faces_and_triangles_behind_the_camera_are_skipped() {
         let mut fb = Framebuffer::new(100, 100, [0, 0, 0]);
         let mut back = facing_square(1.0, 0.1, [9, 9, 9]);
@@ -326,8 +468,14 @@ mod tests {
             Vector3::new(0.2, 0.0, 1.0),
             Vector3::new(0.0, 0.2, 1.0),
         ];
-        let mut out = [Vector3::zeros(); 4];
-        assert_eq!(clip_near(&p, &mut out), 4);
-        assert!(out.iter().all(|v| v.z >= NEAR_M - 1e-6));
+        let n = [Vector3::x(), Vector3::y(), Vector3::y()];
+        let mut out = [(Vector3::zeros(), Vector3::zeros()); 4];
+        assert_eq!(clip_near(&p, &n, &mut out), 4);
+        assert!(out.iter().all(|(v, _)| v.z >= NEAR_M - 1e-6));
+        // The normal at a cut point lies between its edge's two vertex normals.
+        assert!(
+            out.iter()
+                .all(|(_, m)| m.x >= 0.0 && m.y >= 0.0 && m.norm() > 0.0)
+        );
     }
 }
