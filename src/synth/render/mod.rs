@@ -181,6 +181,9 @@ impl Renderer {
         mesh::check_frame_scene(scene)?;
         let mut triangles: Vec<Triangle> = Vec::new();
         mesh::frame_triangles(scene, self.optical_from_base, &mut triangles);
+        // Nearest first: what lies behind then fails the z-test before it is shaded. The
+        // result is the same in any order (opaque z-buffer); the sort only saves work.
+        triangles.sort_by(|a, b| nearest_z(a).total_cmp(&nearest_z(b)));
         let mut fb = self.static_layer.clone();
         raster::draw_triangles(&mut fb, &triangles, &self.view);
         glare::composite_glare(&mut fb, &self.cam, &scene.glare);
@@ -218,6 +221,11 @@ impl Renderer {
             .map(|(k, scene)| self.render(scene, first_frame_index + k as u64))
             .collect()
     }
+}
+
+/// The optical z of a triangle's nearest vertex.
+fn nearest_z(t: &Triangle) -> f32 {
+    t.p[0].z.min(t.p[1].z).min(t.p[2].z)
 }
 
 /// The noise stream of one frame: ChaCha8 keyed by the seed and the frame index.

@@ -129,10 +129,12 @@ pub fn depth_to_mm(
         .collect()
 }
 
+/// Millimetres rounded to nearest (0 outside 1..=65535 mm). `x + 0.5` truncated rounds a
+/// positive value without a call to libm's `round` (no SSE4.1 in the baseline target).
 fn clean_mm(z_m: f32) -> u16 {
-    let mm = (f64::from(z_m) * 1000.0).round();
-    if mm.is_finite() && (1.0..=65535.0).contains(&mm) {
-        mm as u16
+    let mm = f64::from(z_m) * 1000.0;
+    if mm.is_finite() && (0.5..65535.5).contains(&mm) {
+        (mm + 0.5) as u16
     } else {
         0
     }

@@ -184,7 +184,8 @@ impl FaceShade {
             rgb = rgb.map(|c| c + add);
         }
         (
-            rgb.map(|c| c.clamp(0.0, 255.0).round() as u8),
+            // Rounds to nearest (the value is >= 0.5 after the clamp) without libm's roundf.
+            rgb.map(|c| (c.clamp(0.0, 255.0) + 0.5) as u8),
             cos_incidence,
         )
     }
@@ -263,24 +264,30 @@ fn raster_screen_triangle(
     }
 }
 
+/// Rectangles narrower than this are scanned whole: working out a short row's span costs
+/// more than testing its pixels.
+const SPAN_MIN_WIDTH_PX: usize = 16;
+
 /// The columns (offsets from the rectangle's left, at most `last`) of one row where every edge
 /// weight can be >= 0, with a pixel of slack on each side (the per-pixel test decides); `None`
-/// when there are none. Weight k at offset d is `row_w[k] + step_x[k] · d`.
+/// when there are none. Weight k at offset d is `row_w[k] + step_x[k] · d`. Bounds are cut by
+/// `as` casts (which saturate, and send NaN to 0), not `floor`/`ceil`, which are libm calls in
+/// the baseline x86-64 target.
 fn row_span(row_w: &[f32; 3], step_x: &[f32; 3], last: usize) -> Option<(usize, usize)> {
-    let (mut lo, mut hi) = (0.0f32, last as f32);
+    if last < SPAN_MIN_WIDTH_PX {
+        return Some((0, last));
+    }
+    let (mut lo, mut hi) = (0i64, last as i64);
     for (&w, &s) in row_w.iter().zip(step_x) {
         if s > 0.0 {
-            lo = lo.max((-w / s).floor() - 1.0);
+            lo = lo.max((-w / s) as i64 - 1);
         } else if s < 0.0 {
-            hi = hi.min((w / -s).ceil() + 1.0);
+            hi = hi.min((w / -s) as i64 + 1);
         } else if w < 0.0 {
             return None;
         }
     }
-    // NaN bounds (a degenerate edge) leave the whole row to the per-pixel test.
-    let lo = if lo.is_nan() { 0.0 } else { lo };
-    let hi = if hi.is_nan() { last as f32 } else { hi };
-    (lo <= hi).then(|| (lo as usize, (hi as usize).min(last)))
+    (lo <= hi).then_some((lo as usize, hi as usize))
 }
 
 /// Pixel rectangle covering the triangle, clamped to the image; `None` when off-screen.
@@ -413,11 +420,12 @@ mod tests {
             }
         }
         assert!(expected > 500);
-        assert_eq!(row_span(&[-1.0, 0.0, 0.0], &[0.0, 1.0, 1.0], 10), None);
-        assert_eq!(
-            row_span(&[-2.5, 5.0, 0.0], &[1.0, -1.0, 0.0], 10),
-            Some((1, 6))
-        );
+        // A row outside an edge parallel to it has no span; otherwise the span is the
+        // columns 2.5..=5 with a pixel of slack, and a narrow rectangle is scanned whole.
+        assert_eq!(row_span(&[-1.0, 0.0, 0.0], &[0.0, 1.0, 1.0], 100), None);
+        let (w, step) = ([-2.5, 5.0, 0.0], [1.0, -1.0, 0.0]);
+        assert_eq!(row_span(&w, &step, 100), Some((1, 6)));
+        assert_eq!(row_span(&w, &step, 10), Some((0, 10)));
     }
 
     #[test]
