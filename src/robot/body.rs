@@ -72,7 +72,7 @@ pub const UR5_TUBE_RGB: [u8; 3] = [168, 172, 178];
 pub const UR5_CAP_RGB: [u8; 3] = [96, 160, 208];
 /// Panda shell (white).
 pub const PANDA_SHELL_RGB: [u8; 3] = [234, 234, 230];
-/// Panda joint-7 ring and flange (dark grey).
+/// Panda ring between link 7 and the flange (dark grey).
 pub const PANDA_DARK_RGB: [u8; 3] = [62, 62, 66];
 
 /// UR5 shoulder offset along joint 2 (`ur_description`'s `shoulder_offset`).
@@ -217,7 +217,7 @@ const UR5_SOLIDS: [LinkSolid; 14] = [
 ];
 
 /// The Panda's solids, on `panda_link0` (0) .. `panda_link8` (8, the flange).
-const PANDA_SOLIDS: [LinkSolid; 10] = [
+const PANDA_SOLIDS: [LinkSolid; 11] = [
     LinkSolid {
         link: 0,
         shape: Shape::Cuboid {
@@ -281,6 +281,14 @@ const PANDA_SOLIDS: [LinkSolid; 10] = [
         0.04,
         [0.0, 0.0, -0.06],
         [0.0, 0.0, 0.067],
+        PANDA_SHELL_RGB,
+    ),
+    // The dark ring below joint 7, above the flange.
+    cylinder(
+        7,
+        0.0415,
+        [0.0, 0.0, 0.05],
+        [0.0, 0.0, 0.07],
         PANDA_DARK_RGB,
     ),
 ];

@@ -7,8 +7,10 @@
 //! - [`execute`]: the state machine, motion and fault consequences on one clock;
 //! - [`fault`]: fault modes, `MODE@STEP[:MAG]`, drawn faults; [`profile`]: speeds and rates;
 //! - [`scene`]: the world as the camera sees it — the static [`scene::Workspace`] (table, two
-//!   baseplates) and, per frame, a [`scene::FrameScene`] (bricks, gripper, glare spots);
-//! - [`camera`]: the fixed RealSense-D435-like pinhole camera and its `CameraInfo` matrices;
+//!   baseplates) and, per frame, a [`scene::FrameScene`] (bricks, the arm at its joint values,
+//!   the gripper, glare spots);
+//! - [`camera`]: the fixed RealSense-D435-like camera (the shared
+//!   [`crate::model::camera::PinholeCamera`] with a rate and a pose);
 //! - [`render`]: a CPU z-buffer rasteriser producing aligned colour (rgb8) and depth (16UC1 mm)
 //!   with a D435-like depth noise model;
 //! - [`record`]: the CDR encoder and the MCAP recorder; [`recording`]: a run's topics;
