@@ -6,7 +6,7 @@
 
 use duplo_batch::model::camera::{CameraError, PinholeCamera};
 use duplo_batch::model::pose::tool_down_pose;
-use duplo_batch::robot::body::{self, Shape};
+use duplo_batch::robot::body;
 use duplo_batch::robot::{GripperModel, RobotModel};
 use duplo_batch::synth::camera::CameraModel;
 use duplo_batch::synth::render::{
@@ -515,26 +515,14 @@ fn round_solid(robot: RobotModel, q_rad: &[f64], link: usize, index: usize) -> R
     let links = body::base_from_links(robot, q_rad).unwrap();
     let solid = body::solids(robot)
         .iter()
-        .filter(|s| s.link == link && !matches!(s.shape, Shape::Cuboid { .. }))
+        .filter(|s| s.link == link && s.shape.axis().is_some())
         .nth(index)
         .expect("a round solid on that link");
-    let (Shape::Cylinder {
-        radius_m,
-        from_m,
-        to_m,
-    }
-    | Shape::Capsule {
-        radius_m,
-        from_m,
-        to_m,
-    }) = solid.shape
-    else {
-        unreachable!("filtered");
-    };
+    let (radius_m, ends) = solid.shape.axis().expect("filtered to round solids");
     Round {
         base_from_link: links[link],
         radius_m,
-        ends: [from_m, to_m],
+        ends,
         rgb: solid.rgb,
     }
 }

@@ -338,6 +338,25 @@ pub fn placed_solids(robot: RobotModel, q_rad: &[f64]) -> Result<Vec<PlacedSolid
         .collect())
 }
 
+impl Shape {
+    /// The radius and axis ends (link frame) of a cylinder or capsule; `None` for a box.
+    pub fn axis(&self) -> Option<(f64, [[f64; 3]; 2])> {
+        match *self {
+            Shape::Cylinder {
+                radius_m,
+                from_m,
+                to_m,
+            }
+            | Shape::Capsule {
+                radius_m,
+                from_m,
+                to_m,
+            } => Some((radius_m, [from_m, to_m])),
+            Shape::Cuboid { .. } => None,
+        }
+    }
+}
+
 impl PlacedSolid {
     /// A point given in the solid's link frame, in `base`.
     pub fn point_in_base(&self, point_in_link: [f64; 3]) -> [f64; 3] {
@@ -364,20 +383,12 @@ mod tests {
         placed.iter().any(|s| {
             let local = s.base_from_link.inverse() * Point3::from(point);
             let l = [local.x, local.y, local.z];
-            match s.shape {
-                Shape::Cylinder {
-                    radius_m,
-                    from_m,
-                    to_m,
-                }
-                | Shape::Capsule {
-                    radius_m,
-                    from_m,
-                    to_m,
-                } => to_segment(l, from_m, to_m) <= radius_m + slack_m,
-                Shape::Cuboid { min_m, max_m } => {
+            match (s.shape.axis(), s.shape) {
+                (Some((radius_m, [a, b])), _) => to_segment(l, a, b) <= radius_m + slack_m,
+                (None, Shape::Cuboid { min_m, max_m }) => {
                     (0..3).all(|a| l[a] >= min_m[a] - slack_m && l[a] <= max_m[a] + slack_m)
                 }
+                (None, _) => false,
             }
         })
     }
@@ -409,20 +420,12 @@ mod tests {
         for (robot, links) in [(RobotModel::Ur5, 7), (RobotModel::Panda, 9)] {
             for s in solids(robot) {
                 assert!(s.link < links, "{robot:?}: link {}", s.link);
-                match s.shape {
-                    Shape::Cylinder {
-                        radius_m,
-                        from_m,
-                        to_m,
+                match (s.shape.axis(), s.shape) {
+                    (Some((radius_m, [a, b])), _) => assert!(radius_m > 0.0 && a != b),
+                    (None, Shape::Cuboid { min_m, max_m }) => {
+                        assert!((0..3).all(|a| min_m[a] < max_m[a]))
                     }
-                    | Shape::Capsule {
-                        radius_m,
-                        from_m,
-                        to_m,
-                    } => {
-                        assert!(radius_m > 0.0 && from_m != to_m)
-                    }
-                    Shape::Cuboid { min_m, max_m } => assert!((0..3).all(|a| min_m[a] < max_m[a])),
+                    (None, shape) => panic!("{shape:?} has no axis"),
                 }
             }
         }
