@@ -4,6 +4,8 @@
 //! - `synth_render/static_cache`: `Renderer::new`, drawing the workspace once;
 //! - `synth_render/frame`: one frame over the cached static scene (what a recording pays per
 //!   frame);
+//! - `synth_render/frame_without_arm`: the same frame with the gripper but not the arm's links
+//!   (the difference is what drawing the arm costs);
 //! - `synth_render/render_frame`: the one-shot `render_frame` (static scene included);
 //! - `synth_render/batch_30`: 30 frames through `render_frames` (rayon, all cores).
 
@@ -34,6 +36,17 @@ fn synth_render(c: &mut Criterion) {
     group.throughput(Throughput::Elements(1));
     group.bench_function("frame", |b| {
         b.iter(|| renderer.render(black_box(&scene), 7).expect("renders"))
+    });
+    let without_arm = FrameScene {
+        arm: None,
+        ..scene.clone()
+    };
+    group.bench_function("frame_without_arm", |b| {
+        b.iter(|| {
+            renderer
+                .render(black_box(&without_arm), 7)
+                .expect("renders")
+        })
     });
     group.bench_function("render_frame", |b| {
         b.iter(|| render_frame(&ws, &cam, black_box(&scene), &cfg, 7).expect("renders"))
