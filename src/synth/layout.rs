@@ -10,10 +10,11 @@
 //! bricks, the staging area) lies deepest inside [`REACH_BAND_M`] ([`place_base`]), turned so
 //! that they lie in front of it (+x).
 
-use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
+use nalgebra::{Isometry3, Translation3, UnitQuaternion};
 use rand::{Rng, RngExt};
 use serde::Deserialize;
 
+use crate::model::pose::yaw_pose;
 use crate::model::{TargetSpec, yaml::parse_yaml};
 
 use super::SynthError;
@@ -284,11 +285,7 @@ pub fn place_base(
     }
     let base = at(best_t);
     let yaw = (mid[1] - base[1]).atan2(mid[0] - base[0]);
-    let plate_from_base = Isometry3::from_parts(
-        Translation3::new(base[0], base[1], -z),
-        UnitQuaternion::from_axis_angle(&Vector3::z_axis(), yaw),
-    );
-    plate_from_base.inverse()
+    yaw_pose([base[0], base[1], -z], yaw).inverse()
 }
 
 /// Every point (x, y in the assembly-plate frame) a run reaches: the corners of the target
@@ -364,10 +361,7 @@ fn bounding_centre_m(base_from_plate: &Isometry3<f64>, points: &[[f64; 2]]) -> [
 }
 
 fn pose_in_plate(centre: [f64; 2], z: f64, yaw_rad: f64) -> Isometry3<f64> {
-    Isometry3::from_parts(
-        Translation3::new(centre[0], centre[1], z),
-        UnitQuaternion::from_axis_angle(&Vector3::z_axis(), yaw_rad),
-    )
+    yaw_pose([centre[0], centre[1], z], yaw_rad)
 }
 
 /// Lays out a run. `initial` (from [`initial_from_yaml`]) fixes the loose bricks, in the
@@ -478,6 +472,7 @@ pub fn layout<R: Rng>(
 mod tests {
     use super::*;
     use crate::model::Catalog;
+    use nalgebra::Vector3;
     use rand::SeedableRng;
     use rand_chacha::ChaCha8Rng;
 
