@@ -27,6 +27,7 @@ pub mod output;
 pub mod plan;
 pub mod progress;
 pub mod robot;
+pub mod sync;
 pub mod synth;
 
 /// The reference 7-brick structure (`datasets/structures/reference-7.yaml`), the embedded
