@@ -95,7 +95,7 @@ pub enum TfError {
         parent: String,
         child: String,
         time_ns: i64,
-        gap_ns: i128,
+        gap_ns: u64,
         first_ns: i64,
         last_ns: i64,
     },
@@ -107,7 +107,7 @@ pub enum TfError {
         parent: String,
         child: String,
         time_ns: i64,
-        gap_ns: i128,
+        gap_ns: u64,
         first_ns: i64,
         last_ns: i64,
     },
@@ -512,7 +512,7 @@ impl TfBuffer {
                 parent,
                 child,
                 time_ns,
-                gap_ns: i128::from(first_ns) - i128::from(time_ns),
+                gap_ns: gap(first_ns, time_ns),
                 first_ns,
                 last_ns,
             }
@@ -521,7 +521,7 @@ impl TfBuffer {
                 parent,
                 child,
                 time_ns,
-                gap_ns: i128::from(time_ns) - i128::from(last_ns),
+                gap_ns: gap(time_ns, last_ns),
                 first_ns,
                 last_ns,
             }
@@ -625,6 +625,11 @@ impl TfBuffer {
         }
         self.report.repeated_stamps += repeated;
     }
+}
+
+/// `later - earlier` for `later > earlier` (any two `i64` differ by less than `2^64`).
+fn gap(later: i64, earlier: i64) -> u64 {
+    u64::try_from(i128::from(later) - i128::from(earlier)).unwrap_or(u64::MAX)
 }
 
 fn last(chain: &[usize]) -> usize {
