@@ -705,3 +705,101 @@ fn a_missing_camera_info_is_named() {
         )
     );
 }
+
+// ---- damaged messages ----
+
+/// An MCAP in a temp dir with colour, depth and TF messages, `(topic, type, log time, bytes)`.
+fn small_mcap(dir: &tempfile::TempDir, messages: &[(&str, &str, u64, Vec<u8>)]) -> Recording {
+    let path = dir.path().join("small.mcap");
+    let file = std::fs::File::create(&path).unwrap();
+    let mut w = mcap::WriteOptions::new()
+        .profile("ros2")
+        .create(std::io::BufWriter::new(file))
+        .unwrap();
+    let mut channels = std::collections::BTreeMap::new();
+    for (i, (topic, type_name, log_time, bytes)) in messages.iter().enumerate() {
+        let id = *channels.entry(*topic).or_insert_with(|| {
+            let schema = w.add_schema(type_name, "ros2msg", b"").unwrap();
+            w.add_channel(schema, topic, "cdr", &Default::default())
+                .unwrap()
+        });
+        let header = mcap::records::MessageHeader {
+            channel_id: id,
+            sequence: i as u32,
+            log_time: *log_time,
+            publish_time: *log_time,
+        };
+        w.write_to_known_channel(&header, bytes).unwrap();
+    }
+    w.finish().unwrap();
+    drop(w);
+    open(&path)
+}
+
+fn image_bytes(stamp: i64, encoding: &str) -> Vec<u8> {
+    use duplo_batch::msg::{CdrEncode, Image};
+    let mut img = Image {
+        height: 1,
+        width: 2,
+        encoding: encoding.into(),
+        step: if encoding == "rgb8" { 6 } else { 4 },
+        ..Image::default()
+    };
+    img.data = vec![7; img.step as usize];
+    img.header.stamp_nanos = stamp;
+    img.header.frame_id = "cam".into();
+    img.to_cdr().unwrap()
+}
+
+#[test]
+fn damaged_image_and_tf_messages_are_counted_and_skipped() {
+    use duplo_batch::msg::CdrEncode;
+    let dir = tempfile::tempdir().unwrap();
+    let image = "sensor_msgs/msg/Image";
+    let tf_type = "tf2_msgs/msg/TFMessage";
+    let good_tf = TfMessage {
+        transforms: vec![transform("base", "tool0", 100, &Isometry3::identity())],
+    }
+    .to_cdr()
+    .unwrap();
+    let rec = small_mcap(
+        &dir,
+        &[
+            (
+                "/camera/color/image_raw",
+                image,
+                100,
+                image_bytes(100, "rgb8"),
+            ),
+            ("/camera/color/image_raw", image, 200, vec![0, 1, 0, 0, 9]),
+            (
+                "/camera/aligned_depth_to_color/image_raw",
+                image,
+                101,
+                image_bytes(100, "16UC1"),
+            ),
+            ("/tf", tf_type, 100, good_tf),
+            (
+                "/tf",
+                tf_type,
+                200,
+                vec![0, 1, 0, 0, 0xff, 0xff, 0xff, 0xff],
+            ),
+        ],
+    );
+    let index = RgbdIndex::build(&rec, &RgbdOptions::default()).unwrap();
+    assert_eq!((index.pairs().len(), index.report().undecodable), (1, 1));
+    let err = index.first_undecodable().unwrap().to_string();
+    assert!(
+        err.starts_with(&format!(
+            "{}: /camera/color/image_raw at log time 200 ns: sensor_msgs/msg/Image: field `header.stamp`",
+            rec.path().display()
+        )),
+        "{err}"
+    );
+    let frame = index.decode_pair(&rec, &index.pairs()[0]).unwrap();
+    assert_eq!(frame.color.dimensions(), (2, 1));
+    let tf = TfBuffer::from_recording(&rec, TfOptions::default()).unwrap();
+    assert_eq!((tf.report().messages, tf.report().undecodable), (2, 1));
+    assert!(tf.lookup("base", "tool0", 100).is_ok());
+}

@@ -53,6 +53,14 @@ pub enum SyncError {
         log_time_ns: i64,
         rank: u32,
     },
+    /// A frame that names a channel the recording does not have (a [`super::FrameMeta`] from
+    /// another recording).
+    #[error("{}: no channel {channel} (the recording has {channels})", path.display())]
+    NoChannel {
+        path: PathBuf,
+        channel: usize,
+        channels: usize,
+    },
     /// No CameraInfo for an image's frame.
     #[error("{}: {topic}: no CameraInfo for frame \"{frame_id}\"{when}", path.display())]
     NoCameraInfo {

@@ -133,6 +133,9 @@ pub struct PairingReport {
     pub unpaired_color: usize,
     pub unpaired_depth: usize,
     pub camera_infos: usize,
+    /// Image and CameraInfo messages that did not decode (skipped; the first error is kept,
+    /// [`RgbdIndex::first_undecodable`]).
+    pub undecodable: usize,
     /// Distinct CameraInfo contents stored (all but the stamp).
     pub distinct_camera_infos: usize,
     /// Largest |colour stamp − depth stamp| over the pairs, ns.
@@ -283,6 +286,7 @@ pub struct RgbdIndex {
     color_infos: InfoSeries,
     depth_infos: InfoSeries,
     formats: Vec<Option<WireFormat>>,
+    first_undecodable: Option<SyncError>,
 }
 
 /// Which of the four topics a channel carries.
@@ -305,7 +309,8 @@ pub struct RgbdFrame {
 
 impl RgbdIndex {
     /// Reads the headers of `options`' image topics and every CameraInfo, and pairs them.
-    /// An image or CameraInfo that does not decode is the error (it names the message).
+    /// A message that does not decode is skipped and counted ([`PairingReport::undecodable`]);
+    /// a read error of the recording, or a topic of another type, is the error.
     pub fn build(rec: &Recording, options: &RgbdOptions) -> Result<Self, SyncError> {
         let roles = roles(rec, options)?;
         let mut formats = Vec::with_capacity(rec.channels().len());
@@ -333,6 +338,7 @@ impl RgbdIndex {
                 .clone()
         };
         let mut last_seen: HashMap<usize, (i64, u32)> = HashMap::new();
+        let (mut undecodable, mut first_undecodable) = (0, None);
         let filter = ReadFilter {
             topics: vec![
                 options.color_topic.clone(),
@@ -349,37 +355,41 @@ impl RgbdIndex {
                 return Ok::<(), SyncError>(());
             };
             let rank = next_rank(&mut last_seen, m.channel, m.log_time_ns);
-            let ch = &rec.channels()[m.channel];
-            let decode_err = |error| SyncError::Decode {
-                path: rec.path().to_path_buf(),
-                topic: ch.topic.clone(),
-                log_time_ns: m.log_time_ns,
-                error: Box::new(error),
-            };
-            match *role {
+            let decoded = match *role {
                 Role::Color(kind) | Role::Depth(kind) => {
-                    let header = image_header(&m, kind, *format).map_err(decode_err)?;
-                    let meta = FrameMeta {
-                        channel: m.channel,
-                        log_time_ns: m.log_time_ns,
-                        rank,
-                        stamp_ns: header.stamp_nanos,
-                        frame_id: intern(&header.frame_id),
-                        kind,
-                    };
-                    match role {
-                        Role::Color(_) => color.push(meta),
-                        _ => depth.push(meta),
-                    }
+                    image_header(&m, kind, *format).map(|header| {
+                        let meta = FrameMeta {
+                            channel: m.channel,
+                            log_time_ns: m.log_time_ns,
+                            rank,
+                            stamp_ns: header.stamp_nanos,
+                            frame_id: intern(&header.frame_id),
+                            kind,
+                        };
+                        match role {
+                            Role::Color(_) => color.push(meta),
+                            _ => depth.push(meta),
+                        }
+                    })
                 }
                 Role::ColorInfo | Role::DepthInfo => {
-                    let info = CameraInfo::decode(m.data, *format).map_err(decode_err)?;
-                    let frame_id = intern(&info.header.frame_id);
-                    match role {
-                        Role::ColorInfo => color_infos.push(info, frame_id),
-                        _ => depth_infos.push(info, frame_id),
-                    }
+                    CameraInfo::decode(m.data, *format).map(|info| {
+                        let frame_id = intern(&info.header.frame_id);
+                        match role {
+                            Role::ColorInfo => color_infos.push(info, frame_id),
+                            _ => depth_infos.push(info, frame_id),
+                        }
+                    })
                 }
+            };
+            if let Err(error) = decoded {
+                undecodable += 1;
+                first_undecodable.get_or_insert_with(|| SyncError::Decode {
+                    path: rec.path().to_path_buf(),
+                    topic: rec.channels()[m.channel].topic.clone(),
+                    log_time_ns: m.log_time_ns,
+                    error: Box::new(error),
+                });
             }
             Ok(())
         })?;
@@ -393,6 +403,7 @@ impl RgbdIndex {
             unpaired_color: pairing.unpaired_color.len(),
             unpaired_depth: pairing.unpaired_depth.len(),
             camera_infos: color_infos.count + depth_infos.count,
+            undecodable,
             distinct_camera_infos: color_infos.distinct.len() + depth_infos.distinct.len(),
             max_gap_ns: pairing
                 .pairs
@@ -408,6 +419,7 @@ impl RgbdIndex {
             color_infos,
             depth_infos,
             formats,
+            first_undecodable,
         })
     }
 
@@ -423,6 +435,11 @@ impl RgbdIndex {
 
     pub fn report(&self) -> &PairingReport {
         &self.report
+    }
+
+    /// The first image or CameraInfo message that did not decode, if any.
+    pub fn first_undecodable(&self) -> Option<&SyncError> {
+        self.first_undecodable.as_ref()
     }
 
     pub fn options(&self) -> &RgbdOptions {

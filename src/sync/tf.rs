@@ -289,7 +289,7 @@ impl TfBuffer {
                     buffer
                         .report
                         .first_undecodable
-                        .get_or_insert(SyncError::Decode {
+                        .get_or_insert_with(|| SyncError::Decode {
                             path: rec.path().to_path_buf(),
                             topic: ch.topic.clone(),
                             log_time_ns: m.log_time_ns,
