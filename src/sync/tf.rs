@@ -186,7 +186,12 @@ impl Edge {
     /// The stamp of the latest write at or before `time_ns` (static: its stamp), if any.
     fn written_at_or_before(&self, time_ns: i64) -> Option<i64> {
         match &self.data {
-            EdgeData::Static { stamp_ns, .. } => Some((*stamp_ns).min(time_ns)),
+            // Valid at every time, but written (for last-writer-wins) at its stamp.
+            EdgeData::Static { stamp_ns, .. } => Some(if *stamp_ns <= time_ns {
+                *stamp_ns
+            } else {
+                i64::MIN
+            }),
             EdgeData::Dynamic { samples, .. } => {
                 let i = samples.partition_point(|s| s.stamp_ns <= time_ns);
                 i.checked_sub(1).map(|i| samples[i].stamp_ns)
@@ -958,6 +963,19 @@ mod tests {
             Err(TfError::NotConnected { .. })
         ));
         assert!(b.lookup("p2", "c", 60).is_ok());
+    }
+
+    #[test]
+    fn a_static_second_parent_wins_only_once_written() {
+        let b = buffer(&[
+            (tf("p2", "c", 0, [2.0, 0.0, 0.0], 0.0), TfKind::Dynamic),
+            (tf("p2", "c", 2000, [2.0, 0.0, 0.0], 0.0), TfKind::Dynamic),
+            (tf("p1", "c", 1000, [1.0, 0.0, 0.0], 0.0), TfKind::Static),
+        ]);
+        assert!(b.lookup("p2", "c", 500).is_ok());
+        assert!(b.lookup("p1", "c", 500).is_err());
+        assert!(b.lookup("p1", "c", 1500).is_ok());
+        assert!(b.lookup("p2", "c", 1500).is_err());
     }
 
     #[test]
