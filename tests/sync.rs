@@ -6,8 +6,7 @@
 
 mod common;
 
-use std::io::Write;
-use std::process::{Command, Stdio};
+use std::process::Command;
 
 use duplo_batch::ingest::{self, OpenOptions, ReadFilter, Recording};
 use duplo_batch::msg::{
@@ -256,19 +255,18 @@ fn interpolated_and_chained_lookups_agree_with_scipy_slerp_at_random_times() {
     );
 }
 
+/// Runs `tests/peers/tf_scipy.py` on `request` (written to a file it is handed).
 fn run_scipy_peer(request: &J) -> J {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("request.json");
+    std::fs::write(&path, serde_json::to_vec(request).unwrap()).unwrap();
     let python = common::python("numpy, scipy");
     let script = format!("{}/tests/peers/tf_scipy.py", env!("CARGO_MANIFEST_DIR"));
-    let mut child = Command::new(python)
+    let out = Command::new(python)
         .arg(script)
-        .stdin(Stdio::piped())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
+        .arg(&path)
+        .output()
         .unwrap();
-    let body = serde_json::to_vec(request).unwrap();
-    child.stdin.take().unwrap().write_all(&body).unwrap();
-    let out = child.wait_with_output().unwrap();
     assert!(
         out.status.success(),
         "peer failed: {}",

@@ -1,6 +1,6 @@
 """Reference TF lookups with numpy and scipy, for tests/sync.rs.
 
-Reads one JSON object on stdin:
+Reads one JSON object from the file named by its argument:
   {"edges": {"NAME": {"static": bool, "times": [ns relative to a base, ...],
                       "translations": [[x, y, z], ...], "quaternions": [[x, y, z, w], ...]}},
    "queries": [{"time": ns, "chain": [["NAME", inverted], ...]}]}
@@ -46,7 +46,8 @@ def compose(chain, edges, t):
 
 
 def main():
-    request = json.load(sys.stdin)
+    with open(sys.argv[1], encoding="utf-8") as f:
+        request = json.load(f)
     edges = request["edges"]
     results = []
     for q in request["queries"]:
