@@ -533,7 +533,7 @@ fn fixture_lookups_fail_with_exact_messages() {
     let (first, last) = tf.edge_range("base", "tool0").unwrap();
     assert_eq!(
         (first, last),
-        (1_767_225_600_000_000_000, 1_767_225_624_712_000_000)
+        (1_767_225_600_000_000_000, 1_767_225_624_768_000_000)
     );
     let err = |r: Result<Isometry3<f64>, TfError>| r.unwrap_err().to_string();
     assert_eq!(
@@ -542,11 +542,11 @@ fn fixture_lookups_fail_with_exact_messages() {
     );
     assert_eq!(
         err(tf.lookup("camera_color_optical_frame", "tool0", first - 1)),
-        "transform base -> tool0: time 1767225599999999999 ns is 1 ns before its first sample (samples from 1767225600000000000 to 1767225624712000000 ns)"
+        "transform base -> tool0: time 1767225599999999999 ns is 1 ns before its first sample (samples from 1767225600000000000 to 1767225624768000000 ns)"
     );
     assert_eq!(
         err(tf.lookup("tool0", "base", last + 8_000_000)),
-        "transform base -> tool0: time 1767225624720000000 ns is 8000000 ns after its last sample (samples from 1767225600000000000 to 1767225624712000000 ns)"
+        "transform base -> tool0: time 1767225624776000000 ns is 8000000 ns after its last sample (samples from 1767225600000000000 to 1767225624768000000 ns)"
     );
     // A second tree, map -> odom, that nothing joins to base.
     tf.insert(
