@@ -12,23 +12,6 @@ use nalgebra::{Isometry3, Translation3, UnitQuaternion};
 const SAMPLES: i64 = 3_000;
 const PERIOD_NS: i64 = 8_000_000;
 
-fn transform(parent: &str, child: &str, stamp: i64, pose: &Isometry3<f64>) -> TransformStamped {
-    let mut t = TransformStamped {
-        child_frame_id: child.into(),
-        translation: pose.translation.vector.into(),
-        rotation: [
-            pose.rotation.i,
-            pose.rotation.j,
-            pose.rotation.k,
-            pose.rotation.w,
-        ],
-        ..TransformStamped::default()
-    };
-    t.header.frame_id = parent.into();
-    t.header.stamp_nanos = stamp;
-    t
-}
-
 fn transforms() -> Vec<(TransformStamped, TfKind)> {
     let camera = Isometry3::from_parts(
         Translation3::new(0.5, 0.0, 0.8),
@@ -36,9 +19,12 @@ fn transforms() -> Vec<(TransformStamped, TfKind)> {
     );
     let plate = Isometry3::translation(0.4, 0.1, 0.0);
     let mut all = vec![
-        (transform("base", "camera", 0, &camera), TfKind::Static),
         (
-            transform("base", "assembly_plate", 0, &plate),
+            TransformStamped::from_pose(0, "base", "camera", &camera),
+            TfKind::Static,
+        ),
+        (
+            TransformStamped::from_pose(0, "base", "assembly_plate", &plate),
             TfKind::Static,
         ),
     ];
@@ -49,7 +35,7 @@ fn transforms() -> Vec<(TransformStamped, TfKind)> {
             UnitQuaternion::from_euler_angles(s, 2.0 * s, 0.5),
         );
         all.push((
-            transform("base", "tool0", i * PERIOD_NS, &tool),
+            TransformStamped::from_pose(i * PERIOD_NS, "base", "tool0", &tool),
             TfKind::Dynamic,
         ));
     }

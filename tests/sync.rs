@@ -6,8 +6,6 @@
 
 mod common;
 
-use std::process::Command;
-
 use duplo_batch::ingest::{self, OpenOptions, ReadFilter, Recording};
 use duplo_batch::msg::{
     CameraInfo, ChannelSchema, Pixels, Registry, TfMessage, TransformStamped, TypedMessage, Value,
@@ -60,23 +58,6 @@ fn assert_close(a: &Isometry3<f64>, b: &Isometry3<f64>, tolerance: f64, what: &s
         dt <= tolerance && dq <= tolerance,
         "{what}: translation off by {dt:e} m, quaternion by {dq:e}\n ours {a}\n want {b}"
     );
-}
-
-fn transform(parent: &str, child: &str, stamp: i64, pose: &Isometry3<f64>) -> TransformStamped {
-    let mut t = TransformStamped {
-        child_frame_id: child.into(),
-        translation: pose.translation.vector.into(),
-        rotation: [
-            pose.rotation.i,
-            pose.rotation.j,
-            pose.rotation.k,
-            pose.rotation.w,
-        ],
-        ..TransformStamped::default()
-    };
-    t.header.frame_id = parent.into();
-    t.header.stamp_nanos = stamp;
-    t
 }
 
 // ---- against numpy + scipy ----
@@ -181,8 +162,11 @@ fn interpolated_and_chained_lookups_agree_with_scipy_slerp_at_random_times() {
     let mut tf = TfBuffer::new(TfOptions::default());
     for e in &edges {
         for (stamp, pose) in e.stamps.iter().zip(&e.poses) {
-            tf.insert(&transform(e.parent, e.child, BASE_NS + stamp, pose), e.kind)
-                .unwrap();
+            tf.insert(
+                &TransformStamped::from_pose(BASE_NS + stamp, e.parent, e.child, pose),
+                e.kind,
+            )
+            .unwrap();
         }
     }
     let dynamic = || edges.iter().filter(|e| e.kind == TfKind::Dynamic);
@@ -260,19 +244,7 @@ fn run_scipy_peer(request: &J) -> J {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("request.json");
     std::fs::write(&path, serde_json::to_vec(request).unwrap()).unwrap();
-    let python = common::python("numpy, scipy");
-    let script = format!("{}/tests/peers/tf_scipy.py", env!("CARGO_MANIFEST_DIR"));
-    let out = Command::new(python)
-        .arg(script)
-        .arg(&path)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "peer failed: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    serde_json::from_slice(&out.stdout).unwrap()
+    common::peer_json("numpy, scipy", "peers/tf_scipy.py", &[&path])
 }
 
 // ---- real recordings ----
@@ -550,7 +522,7 @@ fn fixture_lookups_fail_with_exact_messages() {
     );
     // A second tree, map -> odom, that nothing joins to base.
     tf.insert(
-        &transform("map", "odom", first, &Isometry3::identity()),
+        &TransformStamped::from_pose(first, "map", "odom", &Isometry3::identity()),
         TfKind::Static,
     )
     .unwrap();
@@ -639,7 +611,15 @@ fn fixture_colour_frames_each_pair_with_their_depth_and_carry_the_camera_info_in
             assert_eq!(pair.color.stamp_ns, info.header.stamp_nanos);
             let k = index.intrinsics(&rec, &pair.color).unwrap();
             assert_eq!(
-                (k.fx, k.fy, k.cx, k.cy, k.width, k.height, k.stamp_ns),
+                (
+                    k.camera.fx,
+                    k.camera.fy,
+                    k.camera.cx,
+                    k.camera.cy,
+                    k.camera.width,
+                    k.camera.height,
+                    k.stamp_ns
+                ),
                 (
                     info.k[0],
                     info.k[4],
@@ -651,7 +631,10 @@ fn fixture_colour_frames_each_pair_with_their_depth_and_carry_the_camera_info_in
                 ),
                 "{name}"
             );
-            assert_eq!(index.intrinsics(&rec, &pair.depth).unwrap().fx, info.k[0]);
+            assert_eq!(
+                index.intrinsics(&rec, &pair.depth).unwrap().camera.fx,
+                info.k[0]
+            );
         }
     }
 }
@@ -756,7 +739,12 @@ fn damaged_image_and_tf_messages_are_counted_and_skipped() {
     let image = "sensor_msgs/msg/Image";
     let tf_type = "tf2_msgs/msg/TFMessage";
     let good_tf = TfMessage {
-        transforms: vec![transform("base", "tool0", 100, &Isometry3::identity())],
+        transforms: vec![TransformStamped::from_pose(
+            100,
+            "base",
+            "tool0",
+            &Isometry3::identity(),
+        )],
     }
     .to_cdr()
     .unwrap();

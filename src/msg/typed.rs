@@ -373,6 +373,25 @@ pub struct TransformStamped {
     pub rotation: [f64; 4],
 }
 
+impl TransformStamped {
+    /// The transform `parent_from_child` stamped `stamp_nanos` (tf2's parent `header.frame_id`,
+    /// `child_frame_id`).
+    pub fn from_pose(
+        stamp_nanos: i64,
+        parent: &str,
+        child: &str,
+        parent_from_child: &nalgebra::Isometry3<f64>,
+    ) -> TransformStamped {
+        let q = parent_from_child.rotation;
+        TransformStamped {
+            header: Header::new(stamp_nanos, parent),
+            child_frame_id: child.to_string(),
+            translation: parent_from_child.translation.vector.into(),
+            rotation: [q.i, q.j, q.k, q.w],
+        }
+    }
+}
+
 /// `tf2_msgs/TFMessage`.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct TfMessage {

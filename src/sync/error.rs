@@ -70,16 +70,13 @@ pub enum SyncError {
         /// Empty, or ` at or before {stamp} ns` for the latest-before policy.
         when: String,
     },
-    /// A CameraInfo whose intrinsics cannot project (zero or non-finite focal length).
-    #[error("{}: {topic}: CameraInfo at stamp {stamp_ns} ns has unusable intrinsics (fx {fx}, fy {fy}, cx {cx}, cy {cy})", path.display())]
+    /// A CameraInfo whose intrinsics cannot project (what [`crate::model::camera`] rejects).
+    #[error("{}: {topic}: CameraInfo at stamp {stamp_ns} ns has unusable intrinsics: {error}", path.display())]
     BadIntrinsics {
         path: PathBuf,
         topic: String,
         stamp_ns: i64,
-        fx: f64,
-        fy: f64,
-        cx: f64,
-        cy: f64,
+        error: Box<crate::model::camera::CameraError>,
     },
     /// A transform lookup failed.
     #[error(transparent)]

@@ -20,7 +20,7 @@
 //! for pair in rgbd.pairs() {
 //!     let base_from_camera = tf.lookup("base", &pair.color.frame_id, pair.color.stamp_ns)?;
 //!     let k = rgbd.intrinsics(&rec, &pair.color)?;
-//!     println!("{} fx={} {base_from_camera}", pair.color.stamp_ns, k.fx);
+//!     println!("{} fx={} {base_from_camera}", pair.color.stamp_ns, k.camera.fx);
 //! }
 //! # Ok::<(), duplo_batch::sync::SyncError>(())
 //! ```

@@ -19,6 +19,7 @@
 //! latest one stamped at or before the frame ([`IntrinsicsPolicy::LatestBefore`]). CameraInfo
 //! messages that repeat the previous one (all but the stamp) are stored once.
 
+use crate::model::camera::{CameraError, PinholeCamera};
 use std::collections::{BTreeMap, HashMap};
 use std::sync::Arc;
 
@@ -142,15 +143,12 @@ pub struct PairingReport {
     pub max_gap_ns: i128,
 }
 
-/// A pinhole camera model from a CameraInfo (`K` row-major: `fx 0 cx / 0 fy cy / 0 0 1`).
+/// A frame's camera, from its CameraInfo: the shared pinhole model ([`PinholeCamera`], from `K`,
+/// `width` and `height`), and what that model leaves out (the distortion the driver reported,
+/// the frame and the stamp).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Intrinsics {
-    pub width: u32,
-    pub height: u32,
-    pub fx: f64,
-    pub fy: f64,
-    pub cx: f64,
-    pub cy: f64,
+    pub camera: PinholeCamera,
     pub distortion_model: String,
     pub distortion: Vec<f64>,
     pub frame_id: String,
@@ -467,14 +465,11 @@ impl RgbdIndex {
                 },
             });
         };
-        intrinsics_of(info, stamp_ns).ok_or_else(|| SyncError::BadIntrinsics {
+        intrinsics_of(info, stamp_ns).map_err(|e| SyncError::BadIntrinsics {
             path: rec.path().to_path_buf(),
             topic: infos.topic.clone(),
             stamp_ns,
-            fx: info.k[0],
-            fy: info.k[4],
-            cx: info.k[2],
-            cy: info.k[5],
+            error: Box::new(e),
         })
     }
 
@@ -698,18 +693,13 @@ fn image_header(
     }
 }
 
-/// The pinhole model of a CameraInfo; `None` for a focal length that is not finite and positive
-/// or a principal point that is not finite.
-fn intrinsics_of(info: &CameraInfo, stamp_ns: i64) -> Option<Intrinsics> {
-    let [fx, _, cx, _, fy, cy, ..] = info.k;
-    let usable = fx.is_finite() && fy.is_finite() && fx > 0.0 && fy > 0.0;
-    (usable && cx.is_finite() && cy.is_finite()).then(|| Intrinsics {
-        width: info.width,
-        height: info.height,
-        fx,
-        fy,
-        cx,
-        cy,
+/// The camera of a CameraInfo, or why [`PinholeCamera::from_camera_info`] rejects it (a focal
+/// length that is not finite and positive, a principal point that is not finite, a `K` that is
+/// not a pinhole matrix, an image size out of range).
+fn intrinsics_of(info: &CameraInfo, stamp_ns: i64) -> Result<Intrinsics, CameraError> {
+    let camera = PinholeCamera::from_camera_info(info)?;
+    Ok(Intrinsics {
+        camera,
         distortion_model: info.distortion_model.clone(),
         distortion: info.d.clone(),
         frame_id: info.header.frame_id.clone(),
@@ -786,6 +776,7 @@ mod tests {
         i.header.stamp_nanos = stamp;
         i.header.frame_id = "cam".into();
         i.k = [fx, 0.0, 160.0, 0.0, fx, 120.0, 0.0, 0.0, 1.0];
+        (i.width, i.height) = (320, 240);
         i
     }
 
@@ -807,8 +798,11 @@ mod tests {
 
     #[test]
     fn unusable_intrinsics_are_refused() {
-        assert!(intrinsics_of(&info(0, 500.0), 0).is_some());
-        assert!(intrinsics_of(&info(0, 0.0), 0).is_none());
-        assert!(intrinsics_of(&info(0, f64::NAN), 0).is_none());
+        assert!(intrinsics_of(&info(0, 500.0), 0).is_ok());
+        assert!(intrinsics_of(&info(0, 0.0), 0).is_err());
+        assert!(intrinsics_of(&info(0, f64::NAN), 0).is_err());
+        let mut sizeless = info(0, 500.0);
+        sizeless.width = 0;
+        assert!(intrinsics_of(&sizeless, 0).is_err());
     }
 }

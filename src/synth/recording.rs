@@ -216,16 +216,6 @@ fn pose_of(p: &Isometry3<f64>) -> Pose {
     }
 }
 
-fn transform(t_ns: i64, parent: &str, child: &str, p: &Isometry3<f64>) -> TransformStamped {
-    let pose = pose_of(p);
-    TransformStamped {
-        header: Header::new(t_ns, parent),
-        child_frame_id: child.to_string(),
-        translation: pose.position,
-        rotation: pose.orientation,
-    }
-}
-
 /// The colour and aligned-depth images of one rendered frame.
 fn rgbd_images(t_ns: i64, f: RgbdFrame) -> (Image, Image) {
     let depth: Vec<u8> = f.depth_mm.iter().flat_map(|d| d.to_le_bytes()).collect();
@@ -453,19 +443,19 @@ pub fn write_recording(
     rec.metadata("duplo", &metadata(config, sim))?;
     let statics = TfMessage {
         transforms: vec![
-            transform(
+            TransformStamped::from_pose(
                 t.start_ns,
                 frames::BASE,
                 frames::CAMERA,
                 &cam.base_from_optical,
             ),
-            transform(
+            TransformStamped::from_pose(
                 t.start_ns,
                 frames::BASE,
                 frames::ASSEMBLY_PLATE,
                 &sim.layout.base_from_assembly_plate,
             ),
-            transform(
+            TransformStamped::from_pose(
                 t.start_ns,
                 frames::BASE,
                 frames::PICK_PLATE,
@@ -495,7 +485,7 @@ pub fn write_recording(
                     &joint_state(row, prev, &t.joint_names),
                 )?;
                 let tf = TfMessage {
-                    transforms: vec![transform(
+                    transforms: vec![TransformStamped::from_pose(
                         t_ns,
                         frames::BASE,
                         frames::TOOL0,
