@@ -4,6 +4,9 @@
 //! listing only the faults it injected; a campaign's files and manifest, one row per spec
 //! whatever its run does, from any working directory.
 
+mod common;
+use common::{run, stderr};
+
 use std::path::Path;
 use std::process::{Command, Output};
 
@@ -23,10 +26,6 @@ const SMALL: [&str; 9] = [
     "--no-depth-noise",
     "--quiet",
 ];
-
-fn run(args: &[&str]) -> Output {
-    run_in(Path::new(env!("CARGO_MANIFEST_DIR")), args)
-}
 
 fn run_in(dir: &Path, args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_duplo-batch"))
@@ -82,10 +81,6 @@ fn synth(extra: &[&str], out: &Path) -> Output {
     let out = out.display().to_string();
     args.extend(["-o", &out]);
     run(&args)
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
 }
 
 #[test]
