@@ -11,6 +11,7 @@ use std::path::{Path, PathBuf};
 use crate::ingest::IngestError;
 use crate::model::{CatalogError, SpecError};
 use crate::output::OutputError;
+use crate::pipeline::PipelineError;
 use crate::synth::SynthError;
 
 /// Exit code for bad input: a file that is missing, unreadable or malformed, a bad argument.
@@ -80,6 +81,7 @@ fn is_bad_input(e: &(dyn Error + 'static)) -> bool {
         || e.is::<SpecError>()
         || e.is::<IngestError>()
         || e.is::<crate::model::yaml::YamlError>()
+        || e.is::<PipelineError>()
         || e.downcast_ref::<SynthError>()
             .is_some_and(SynthError::is_bad_input)
         || e.downcast_ref::<OutputError>()

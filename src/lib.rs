@@ -3,7 +3,8 @@
 //! Stages (see `docs/architecture.md`): [`model`] holds the domain types every stage shares;
 //! [`plan`] turns a target structure into a physically executable assembly order by
 //! Assembly-by-Disassembly; [`msg`] is the ROS message vocabulary (decode and encode);
-//! [`ingest`] reads recordings (MCAP, ROS 2 and ROS 1 bags); [`robot`] holds the arms' kinematics and the grippers; [`output`]
+//! [`ingest`] reads recordings (MCAP, ROS 2 and ROS 1 bags); [`robot`] holds the arms' kinematics and the grippers;
+//! [`pipeline`] is a setup's topics, frames and thresholds (`pipelines/*.yaml`); [`output`]
 //! writes Arrow/Parquet tables (`export`: one per topic of a recording); [`synth`] makes
 //! simulated runs with ground truth (plan, motion, faults, RGB-D rendering) as MCAP files;
 //! [`error`] chooses every command's exit code and message; [`cli`] is the command grammar.
@@ -25,6 +26,7 @@ pub mod ingest;
 pub mod model;
 pub mod msg;
 pub mod output;
+pub mod pipeline;
 pub mod plan;
 pub mod progress;
 pub mod robot;
