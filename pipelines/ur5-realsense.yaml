@@ -59,38 +59,40 @@ sync:
   # latest at or before it (latest_before). The driver publishes one per frame, so nearest.
   intrinsics: nearest
 
-# Perception's tolerances, for a D435 at 0.5-1 m (640x480, fx about 615 px: one pixel is
-# 0.8-1.6 mm on the plates; depth noise sigma about 0.0015 m * z^2, 1.5 mm at 1 m).
+# Perception's tolerances, for a D435 at 0.5-1 m: 640x480 colour with fx about 615 px, so
+# one pixel is 0.8-1.6 mm on the plates; depth RMS error by Intel's formula
+# z^2 * 0.08 px / (f * 50 mm baseline) about 0.9 mm at 0.5 m and 3.6 mm at 1 m (848x480).
 perception:
-  # Nearest depth used (0.2 m): below the D435's minimum range (about 0.2-0.3 m by
-  # resolution) readings are invalid; the plates are never that near.
+  # Nearest depth used (0.2 m): nearer, the D435 gives no reliable depth (its minimum range
+  # is about 0.28 m at 1280x720 and shrinks with resolution); the plates are never that near.
   depth_min_m: 0.2
-  # Farthest depth used (1.5 m): there sigma is about 3.4 mm, close to replay's 4 mm |dz|
-  # threshold, so farther depth cannot tell a seated brick from a raised one; the plates are
-  # at most about 1 m away.
+  # Farthest depth used (1.5 m): the plates are at most about 1 m away, so farther readings
+  # are the floor or the room, and there the RMS error (about 8 mm) is no use for a 19.2 mm
+  # brick.
   depth_max_m: 1.5
-  # A point within 5 mm of a plate plane is on it (RANSAC inlier): 3 sigma of the depth noise
-  # at 1 m, and far under a brick's 19.2 mm height, so a brick's top is never plate.
-  plane_inlier_m: 0.005
+  # A point within 6 mm of a plate plane is on it (RANSAC inlier): about 2.5 sigma of the
+  # depth error at 0.8 m, and under a third of a brick's 19.2 mm height, so a brick's top is
+  # never taken for plate.
+  plane_inlier_m: 0.006
   # RANSAC iterations per plane (1000): with as few as 20 % of the points on a plate, 1000
   # three-point samples miss an all-inlier sample with probability under 0.04 %.
   plane_ransac_iterations: 1000
-  # A point at least 8 mm above a plate plane belongs to a brick: above the plane's 5 mm
-  # inlier band with margin, and under half a brick's 19.2 mm height, so a brick's top face
-  # is always above it; a green brick on the green plate is found by this, not its hue.
-  brick_min_height_m: 0.008
-  # Largest CIE76 colour difference (Delta E*ab in CIELAB) from a palette colour that still
-  # names a region by it (18): the closest palette pair (yellow and orange) is 38.5 apart,
-  # so no region is within reach of two colours, while shading and white balance move a
-  # brick's colour well under that.
+  # A point at least 10 mm above a plate plane belongs to a brick: above the plane's 6 mm
+  # inlier band, and a brick's top face (19.2 mm up) still clears it by 2.5 sigma at 1 m; a
+  # green brick on the green plate is found by this, not by its hue.
+  brick_min_height_m: 0.010
+  # Largest CIE76 colour difference (Delta E*ab in CIELAB, after perception's shading and
+  # white-balance correction) from a palette colour that still names a region by it (18):
+  # the closest pair of the catalog's palette (yellow and orange) is 38.5 apart, so under
+  # half of that no region is within reach of two colours.
   color_max_delta_e: 18.0
   # Largest difference (6 mm) between a top face's oriented box side and a catalog side that
   # still fits that type: about two pixels of mask error per edge at 1 m, and under half the
   # 16 mm stud pitch, so neighbouring sizes never both fit.
   box_size_tolerance_m: 0.006
   # Window (2 s) over which a track's poses are fused (median translation, mean rotation):
-  # 30 frames at 15 Hz, enough to bring a 2 mm single-frame error under 1 mm, and short
-  # against the seconds a brick rests between steps.
+  # 30 frames at 15 Hz, whose median has under a quarter of one frame's error (2 mm single
+  # frame, under 1 mm fused), while a brick moved is seen in its new pose within 2 s.
   fusion_window_s: 2.0
 
 # Replay's thresholds: the reference benchmark's per-brick test and its matching cost.

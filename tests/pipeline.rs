@@ -76,6 +76,15 @@ fn shipped_files_parse_and_are_the_robot_defaults() {
 
 #[test]
 fn every_key_is_shipped_with_a_comment_above_it() {
+    // The check itself sees a missing comment and nests keys by indentation.
+    assert_eq!(
+        yaml_keys("# a section\na:\n  b: 1\nc: 2\n"),
+        [
+            ("a".into(), true),
+            ("a.b".into(), false),
+            ("c".into(), false)
+        ]
+    );
     for (name, _) in EMBEDDED {
         let text = shipped(name);
         let keys = yaml_keys(&text);

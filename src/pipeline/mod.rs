@@ -190,8 +190,9 @@ pub struct PerceptionSettings {
     pub plane_ransac_iterations: u32,
     /// Height (m) above a plate plane from which a point belongs to a brick.
     pub brick_min_height_m: f64,
-    /// Largest CIE76 colour difference (ΔE*ab, CIELAB) between a region's colour and a palette
-    /// colour that still names the region by that colour.
+    /// Largest CIE76 colour difference (ΔE*ab, CIELAB) between a region's colour, after
+    /// perception's shading and white-balance correction, and a palette colour that still
+    /// names the region by that colour.
     pub color_max_delta_e: f64,
     /// Largest difference (m) between a top face's oriented box side and a catalog type's side
     /// that still lets the face be that type.
