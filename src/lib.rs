@@ -3,8 +3,9 @@
 //! Stages (see `docs/architecture.md`): [`model`] holds the domain types every stage shares;
 //! [`plan`] turns a target structure into a physically executable assembly order by
 //! Assembly-by-Disassembly; [`msg`] is the ROS message vocabulary (decode and encode);
-//! [`ingest`] reads recordings (MCAP, ROS 2 and ROS 1 bags); [`robot`] holds the arms' kinematics and the grippers;
-//! [`pipeline`] is a setup's topics, frames and thresholds (`pipelines/*.yaml`); [`output`]
+//! [`ingest`] reads recordings (MCAP, ROS 2 and ROS 1 bags); [`sync`] aligns them in time (a
+//! TF buffer, RGB-D pairs with intrinsics); [`robot`] holds the arms' kinematics, bodies and
+//! grippers; [`pipeline`] is a setup's topics, frames and thresholds (`pipelines/*.yaml`); [`output`]
 //! writes Arrow/Parquet tables (`export`: one per topic of a recording); [`synth`] makes
 //! simulated runs with ground truth (plan, motion, faults, RGB-D rendering) as MCAP files;
 //! [`error`] chooses every command's exit code and message; [`cli`] is the command grammar.
