@@ -466,10 +466,10 @@ impl TfBuffer {
         };
         let i = samples.partition_point(|s| s.stamp_ns < time_ns);
         let tol = i128::from(self.options.extrapolation_ns.max(0));
-        if i == 0 {
-            let gap = i128::from(first.stamp_ns) - i128::from(time_ns);
-            return if gap <= tol {
-                Ok(isometry(first))
+        // Outside the samples: the end sample held within the tolerance, else an error.
+        let hold_end = |end, gap: i128, before: bool| {
+            if gap <= tol {
+                Ok(isometry(end))
             } else {
                 Err(self.out_of_range(
                     edge.parent,
@@ -477,24 +477,19 @@ impl TfBuffer {
                     time_ns,
                     first.stamp_ns,
                     last.stamp_ns,
-                    true,
+                    before,
                 ))
-            };
+            }
+        };
+        if i == 0 {
+            return hold_end(
+                first,
+                i128::from(first.stamp_ns) - i128::from(time_ns),
+                true,
+            );
         }
         let Some(next) = samples.get(i) else {
-            let gap = i128::from(time_ns) - i128::from(last.stamp_ns);
-            return if gap <= tol {
-                Ok(isometry(last))
-            } else {
-                Err(self.out_of_range(
-                    edge.parent,
-                    child,
-                    time_ns,
-                    first.stamp_ns,
-                    last.stamp_ns,
-                    false,
-                ))
-            };
+            return hold_end(last, i128::from(time_ns) - i128::from(last.stamp_ns), false);
         };
         if next.stamp_ns == time_ns {
             return Ok(isometry(next));
