@@ -4,9 +4,11 @@
 //! - [`depth_points`]: valid depth pixels (`16UC1` millimetres, `32FC1` metres; 0 and NaN are no
 //!   reading; readings outside a [`DepthRange`] are dropped) back-projected into the optical
 //!   frame through a [`PinholeCamera`], every `stride`-th pixel of every `stride`-th row.
-//! - [`fit_planes`]: sequential RANSAC. Each round draws `iterations` three-point samples (a
-//!   ChaCha8 generator seeded with [`PlaneOptions::seed`], so a fit is reproducible), keeps the
-//!   plane with the most points within `inlier_m`, refines it by least squares on its inliers
+//! - [`fit_planes`]: sequential RANSAC. Each round draws up to `iterations` three-point samples
+//!   (a ChaCha8 generator seeded with [`PlaneOptions::seed`], so a fit is reproducible; fewer
+//!   once the best inlier fraction makes a better sample unlikely, Open3D's early stop), scores
+//!   each on a random subset of at most 4096 of the points, keeps the plane with the most points
+//!   within `inlier_m`, takes its inliers among all points, refines it by least squares on its inliers
 //!   (the eigenvector of the inliers' covariance with the smallest eigenvalue, nalgebra's
 //!   symmetric eigen-decomposition), takes the inliers again under the refined plane, refines
 //!   once more, and removes them before the next round.
@@ -288,29 +290,68 @@ fn fit_one(
     })
 }
 
-/// The three-point candidate with the most inliers among `options.iterations` samples.
+/// The three-point candidate with the most inliers, scored on [`scoring_subset`]: at most
+/// `options.iterations` samples, fewer once [`CONFIDENCE`] says a better one is unlikely.
 fn best_sample(
     points: &[[f64; 3]],
     remaining: &[usize],
     options: &PlaneOptions,
     rng: &mut ChaCha8Rng,
 ) -> Option<(Vector3<f64>, f64)> {
+    let scored = scoring_subset(remaining, rng);
     let mut best: Option<(usize, Vector3<f64>, f64)> = None;
-    for _ in 0..options.iterations {
-        let sample = draw_three(remaining, rng)?;
+    let mut needed = options.iterations;
+    let mut drawn = 0;
+    while drawn < needed {
+        drawn += 1;
+        let sample = draw_three(&scored, rng)?;
         let Some((n, d)) = plane_through(sample.map(|i| &points[i])) else {
             continue;
         };
-        let count = remaining
+        let count = scored
             .iter()
             .filter(|&&i| (n.dot(&Vector3::from(points[i])) + d).abs() <= options.inlier_m)
             .count();
         if best.as_ref().is_none_or(|b| count > b.0) {
             best = Some((count, n, d));
+            let fraction = count as f64 / scored.len() as f64;
+            needed = needed.min(samples_for_confidence(fraction));
         }
     }
-    best.filter(|b| b.0 >= options.min_inliers)
-        .map(|(_, n, d)| (n, d))
+    best.map(|(_, n, d)| (n, d))
+}
+
+/// Candidates are scored on at most this many of the remaining points (drawn afresh each
+/// round); their inliers are then taken among all of them.
+const SCORING_POINTS: usize = 4096;
+
+/// Probability of having drawn at least one all-inlier sample after which the sampling stops
+/// (Open3D's `probability`, default 0.99999999; ours a little lower, for speed).
+const CONFIDENCE: f64 = 0.9999;
+
+/// Up to [`SCORING_POINTS`] indices drawn from `remaining` (with replacement), or all of them.
+fn scoring_subset(remaining: &[usize], rng: &mut ChaCha8Rng) -> Vec<usize> {
+    if remaining.len() <= SCORING_POINTS {
+        return remaining.to_vec();
+    }
+    (0..SCORING_POINTS)
+        .map(|_| remaining[rng.random_range(0..remaining.len())])
+        .collect()
+}
+
+/// Samples needed to draw three inliers at least once with [`CONFIDENCE`] when `fraction` of
+/// the points are inliers (saturating at `u32::MAX`).
+fn samples_for_confidence(fraction: f64) -> u32 {
+    let all_inliers = fraction.clamp(0.0, 1.0).powi(3);
+    if all_inliers >= 1.0 {
+        return 1;
+    }
+    let k = (1.0 - CONFIDENCE).ln() / (1.0 - all_inliers).ln();
+    if k.is_finite() {
+        k.ceil().clamp(1.0, f64::from(u32::MAX)) as u32
+    } else {
+        u32::MAX
+    }
 }
 
 /// Three distinct indices from `remaining`, or `None` if there are fewer than three.
@@ -525,6 +566,14 @@ mod tests {
         let mut o = options();
         o.iterations = 0;
         assert!(fit_planes(&[], &o).is_err());
+    }
+
+    #[test]
+    fn early_stop_needs_few_samples_for_a_dominant_plane_and_all_for_none() {
+        assert_eq!(samples_for_confidence(1.0), 1);
+        // ln(1e-4) / ln(1 - 0.5^3) = 68.97.
+        assert_eq!(samples_for_confidence(0.5), 69);
+        assert_eq!(samples_for_confidence(0.0), u32::MAX);
     }
 
     #[test]
