@@ -4,7 +4,6 @@
 //! [`plan`] turns a target structure into a physically executable assembly order by
 //! Assembly-by-Disassembly; [`msg`] is the ROS message vocabulary (decode and encode);
 //! [`ingest`] reads recordings (MCAP, ROS 2 and ROS 1 bags); [`robot`] holds the arms' kinematics and the grippers;
-//! [`perception`] finds the plates and what stands on them in recorded depth;
 //! [`pipeline`] is a setup's topics, frames and thresholds (`pipelines/*.yaml`); [`output`]
 //! writes Arrow/Parquet tables (`export`: one per topic of a recording); [`synth`] makes
 //! simulated runs with ground truth (plan, motion, faults, RGB-D rendering) as MCAP files;
