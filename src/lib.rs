@@ -27,6 +27,7 @@ pub mod ingest;
 pub mod model;
 pub mod msg;
 pub mod output;
+pub mod perception;
 pub mod pipeline;
 pub mod plan;
 pub mod progress;
