@@ -4,7 +4,8 @@
 //! [`plan`] turns a target structure into a physically executable assembly order by
 //! Assembly-by-Disassembly; [`msg`] is the ROS message vocabulary (decode and encode);
 //! [`ingest`] reads recordings (MCAP, ROS 2 and ROS 1 bags); [`sync`] aligns them in time (a
-//! TF buffer, RGB-D pairs with intrinsics); [`robot`] holds the arms' kinematics, bodies and
+//! TF buffer, RGB-D pairs with intrinsics); [`perception`] finds the support planes in depth
+//! (the first stage of brick detection); [`robot`] holds the arms' kinematics, bodies and
 //! grippers; [`pipeline`] is a setup's topics, frames and thresholds (`pipelines/*.yaml`); [`output`]
 //! writes Arrow/Parquet tables (`export`: one per topic of a recording); [`synth`] makes
 //! simulated runs with ground truth (plan, motion, faults, RGB-D rendering) as MCAP files;
