@@ -43,6 +43,25 @@ fn decode_with<'a, T>(
     Ok(msg)
 }
 
+/// The `std_msgs/Header` a stamped message starts with (Image, CompressedImage, CameraInfo, …),
+/// read without touching the fields after it: what pairing by stamp needs, without copying or
+/// decompressing pixels.
+pub fn leading_header(
+    bytes: &[u8],
+    format: WireFormat,
+    type_name: &'static str,
+) -> Result<Header, DecodeError> {
+    let mut cursor = match format {
+        WireFormat::Cdr => Cursor::cdr(bytes, type_name)?,
+        WireFormat::Ros1 => Cursor::ros1(bytes),
+    };
+    Reader {
+        c: &mut cursor,
+        type_name,
+    }
+    .header()
+}
+
 /// A cursor that names the type and field of every failure.
 #[doc(hidden)]
 pub struct Reader<'c, 'a> {

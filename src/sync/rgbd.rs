@@ -687,10 +687,11 @@ fn image_header(
     kind: ImageKind,
     format: WireFormat,
 ) -> Result<crate::msg::Header, crate::msg::DecodeError> {
-    match kind {
-        ImageKind::Raw => ImageView::decode(m.data, format).map(|v| v.header),
-        ImageKind::Compressed => CompressedImage::decode(m.data, format).map(|c| c.header),
-    }
+    let type_name = match kind {
+        ImageKind::Raw => Image::TYPE_NAME,
+        ImageKind::Compressed => CompressedImage::TYPE_NAME,
+    };
+    crate::msg::typed::leading_header(m.data, format, type_name)
 }
 
 /// The camera of a CameraInfo, or why [`PinholeCamera::from_camera_info`] rejects it (a focal
