@@ -13,7 +13,7 @@ use duplo_batch::cli::{
 };
 use duplo_batch::error::{EXIT_BAD_INPUT, InputError, exit_code, one_line, read_text};
 use duplo_batch::ingest::{self, OpenOptions, report::InspectReport};
-use duplo_batch::model::{Catalog, TargetSpec, read_catalog, read_spec};
+use duplo_batch::model::{Catalog, TargetSpec, parse_spec, read_catalog, read_spec};
 use duplo_batch::output::atomic::write_atomically;
 use duplo_batch::output::{self, ExportOptions};
 use duplo_batch::plan::{self, Status, folder::plan_folder};
@@ -244,7 +244,7 @@ fn synth_config(args: &SynthArgs, catalog: &Catalog) -> Result<RunConfig, Failur
     let (spec, text, name) = match &args.spec {
         Some(path) => {
             let text = read_text(path)?;
-            let spec = read_spec(path, catalog)?;
+            let spec = parse_spec(path, &text, catalog)?;
             let name = path
                 .file_stem()
                 .map(|s| s.to_string_lossy().into_owned())

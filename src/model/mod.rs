@@ -20,7 +20,16 @@ pub fn read_spec(
     catalog: &Catalog,
 ) -> Result<TargetSpec, crate::error::InputError> {
     let text = crate::error::read_text(path)?;
-    TargetSpec::from_yaml(&text, catalog).map_err(|error| crate::error::InputError::Spec {
+    parse_spec(path, &text, catalog)
+}
+
+/// Validate the text of the spec read from `path` (named in the error).
+pub fn parse_spec(
+    path: &std::path::Path,
+    text: &str,
+    catalog: &Catalog,
+) -> Result<TargetSpec, crate::error::InputError> {
+    TargetSpec::from_yaml(text, catalog).map_err(|error| crate::error::InputError::Spec {
         path: path.to_path_buf(),
         error,
     })
