@@ -254,8 +254,8 @@ pub fn fit_planes(points: &[[f64; 3]], options: &PlaneOptions) -> Result<Vec<Pla
     Ok(planes)
 }
 
-/// One RANSAC round on `remaining` with two least-squares refinements, or `None` when no
-/// candidate reaches `min_inliers`.
+/// One RANSAC round on `remaining` with two least-squares refinements and a final fit of the
+/// inliers it keeps, or `None` when no candidate reaches `min_inliers`.
 fn fit_one(
     points: &[[f64; 3]],
     remaining: &[usize],
@@ -264,22 +264,19 @@ fn fit_one(
 ) -> Option<Plane> {
     let (normal, offset) = best_sample(points, remaining, options, rng)?;
     let mut inliers = inliers_of(points, remaining, &normal, offset, options.inlier_m);
-    let mut fitted = None;
+    // Two rounds of fit-then-reselect, then the plane is the least-squares fit of exactly the
+    // inliers it reports (so normal, offset, centroid and rmse all describe one point set).
     for _ in 0..2 {
         if inliers.len() < options.min_inliers {
-            break;
+            return None;
         }
-        let Some((n, d, c)) = least_squares(points, &inliers) else {
-            break;
-        };
-        fitted = Some((n, d, c));
+        let (n, d, _) = least_squares(points, &inliers)?;
         inliers = inliers_of(points, remaining, &n, d, options.inlier_m);
     }
-    let (normal, offset_m, _) = fitted?;
     if inliers.len() < options.min_inliers {
         return None;
     }
-    let centroid = centroid_of(points, &inliers);
+    let (normal, offset_m, centroid) = least_squares(points, &inliers)?;
     let rmse_m = rmse(points, &inliers, &normal, offset_m);
     Some(Plane {
         normal,
