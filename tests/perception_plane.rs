@@ -5,6 +5,8 @@
 
 use std::path::{Path, PathBuf};
 
+mod common;
+
 use duplo_batch::ingest::{self, OpenOptions};
 use duplo_batch::model::names::frames;
 use duplo_batch::perception::{
@@ -193,12 +195,25 @@ struct FirstFrame {
 /// Fits the first frame of `name` with the shipped pipeline's depth range and iterations and
 /// compares the largest found plane with the truth planes from `/tf_static`.
 fn first_frame(name: &str, inlier_m: f64) -> FirstFrame {
+    first_frame_with(name, inlier_m, |_| {})
+}
+
+/// As [`first_frame`], after `perturb` has changed the depth image.
+fn first_frame_with(
+    name: &str,
+    inlier_m: f64,
+    perturb: impl FnOnce(&mut image::ImageBuffer<image::Luma<u16>, Vec<u16>>),
+) -> FirstFrame {
     let rec = ingest::open(fixture(name), &OpenOptions { strict: true }).unwrap();
     let pipeline = Pipeline::embedded("ur5-realsense").unwrap();
     let p = &pipeline.perception;
     let index = RgbdIndex::build(&rec, &RgbdOptions::default()).unwrap();
     let pair = &index.pairs()[0];
-    let frame = index.decode_pair(&rec, pair).unwrap();
+    let mut frame = index.decode_pair(&rec, pair).unwrap();
+    let duplo_batch::msg::Pixels::Depth16(depth) = &mut frame.depth else {
+        panic!("{name}: the fixture's depth is 16UC1");
+    };
+    perturb(depth);
     let camera = index.intrinsics(&rec, &pair.depth).unwrap().camera;
     let range = DepthRange {
         min_m: p.depth_min_m,
@@ -282,4 +297,120 @@ fn the_largest_plane_of_each_fixtures_first_frame_is_the_table_or_a_plate_top_an
         }
     }
     assert!(failures.is_empty(), "{failures:?}");
+}
+
+/// A real sensor's depth noise on top of synth's: holes (a third of the pixels read 0, as a
+/// structured-light or stereo camera drops pixels at edges and on dark or shiny surfaces) and
+/// Gaussian noise growing with the square of the distance, at twice a D435's RMS error
+/// (Intel's formula, about 3.6 mm at 1 m; doubled here).
+fn real_sensor_depth(depth: &mut image::ImageBuffer<image::Luma<u16>, Vec<u16>>) {
+    let mut rng = ChaCha8Rng::seed_from_u64(7);
+    for p in depth.pixels_mut() {
+        if p.0[0] == 0 {
+            continue;
+        }
+        if rng.random_range(0.0..1.0) < 1.0 / 3.0 {
+            p.0[0] = 0;
+            continue;
+        }
+        let z_m = f64::from(p.0[0]) * 1e-3;
+        let noisy = z_m + gaussian(&mut rng) * 2.0 * 0.0036 * z_m * z_m;
+        p.0[0] = (noisy * 1e3).round().clamp(1.0, 65535.0) as u16;
+    }
+}
+
+#[test]
+fn the_table_is_still_found_in_depth_with_holes_and_twice_a_d435s_noise() {
+    // The shipped pipeline's own 6 mm inlier distance (sized for a real D435).
+    let pipeline = Pipeline::embedded("ur5-realsense").unwrap();
+    let mut failures = Vec::new();
+    for name in [
+        "tier1-ur5-clean.mcap",
+        "tier2-panda-missed-grasp.mcap",
+        "tier3-panda-offcenter-offset.mcap",
+        "tier3-ur5-tilt-insertion.mcap",
+    ] {
+        let f = first_frame_with(name, pipeline.perception.plane_inlier_m, real_sensor_depth);
+        println!(
+            "{name}, perturbed: largest plane = {} top, {:.1} % of the points, {:.3}°, {:.2} mm",
+            f.largest_is,
+            f.inlier_fraction * 100.0,
+            f.angle_deg,
+            f.offset_error_m * 1e3
+        );
+        if f.largest_is != "table" || f.angle_deg > 1.0 || f.offset_error_m > 0.003 {
+            failures.push(format!(
+                "{name}: {} {:.3}° {:.2} mm",
+                f.largest_is,
+                f.angle_deg,
+                f.offset_error_m * 1e3
+            ));
+        }
+    }
+    assert!(failures.is_empty(), "{failures:?}");
+}
+
+/// The TUM RGB-D depth frame Open3D ships (a real Kinect: value / 5000 = metres) with the
+/// PrimeSense intrinsics Open3D reads it with, as optical-frame points.
+fn tum_points() -> Vec<[f64; 3]> {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/external/open3d-rgbd");
+    let raw = image::open(dir.join("RGBD/other_formats/TUM_depth.png"))
+        .unwrap()
+        .into_luma16();
+    let (w, h) = raw.dimensions();
+    // TUM's 1/5000 m to the 1/1000 m of 16UC1.
+    let mm = image::ImageBuffer::from_fn(w, h, |u, v| {
+        image::Luma([(f64::from(raw.get_pixel(u, v).0[0]) / 5.0).round() as u16])
+    });
+    let camera =
+        duplo_batch::model::camera::PinholeCamera::new(w, h, [525.0, 525.0], [319.5, 239.5])
+            .unwrap();
+    let range = DepthRange {
+        min_m: 0.3,
+        max_m: 4.0,
+    };
+    depth_points(&duplo_batch::msg::Pixels::Depth16(mm), &camera, range, 2).unwrap()
+}
+
+#[test]
+fn a_real_kinect_frame_gives_a_dominant_plane_whose_fit_numpy_reproduces() {
+    let points = tum_points();
+    let o = PlaneOptions {
+        inlier_m: 0.01,
+        iterations: 1000,
+        min_inliers: 500,
+        max_planes: 3,
+        seed: 0,
+    };
+    let planes = fit_planes(&points, &o).unwrap();
+    let largest = &planes[0];
+    let fraction = largest.inliers.len() as f64 / points.len() as f64;
+    println!(
+        "TUM frame: {} points, largest plane {:.1} % of them, rmse {:.2} mm, normal {:?}, offset {:.3} m",
+        points.len(),
+        fraction * 100.0,
+        largest.rmse_m * 1e3,
+        largest.normal.as_slice(),
+        largest.offset_m
+    );
+    // Measured: 14.1 % of 61 094 points (the floor, seen from 1.75 m), rmse 5.5 mm in the
+    // 10 mm band (a Kinect's noise at that range is several mm).
+    assert!(fraction > 0.10, "{fraction}");
+    assert!(
+        largest.normal.y < -0.8,
+        "the floor's normal points up, which is -y in the optical frame: {:?}",
+        largest.normal
+    );
+    // The least-squares refit of the same inliers by numpy's SVD (an independent peer).
+    let inliers: Vec<[f64; 3]> = largest.inliers.iter().map(|&i| points[i]).collect();
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("points.json");
+    std::fs::write(&path, serde_json::to_vec(&inliers).unwrap()).unwrap();
+    let theirs: serde_json::Value =
+        common::peer_json("numpy", "peers/plane_lstsq.py", &[path.as_os_str()]);
+    let n: Vec<f64> = serde_json::from_value(theirs["normal"].clone()).unwrap();
+    let n = Vector3::new(n[0], n[1], n[2]);
+    let offset = theirs["offset"].as_f64().unwrap();
+    assert!(angle_deg(&largest.normal, &n) < 0.01, "{n:?}");
+    assert!((largest.offset_m - offset).abs() < 1e-4, "{offset}");
 }
