@@ -101,40 +101,32 @@ pub struct CameraArgs {
     pub no_depth_noise: bool,
 }
 
-/// A camera rate in Hz, 0.1 to 120.
-fn rate_hz(text: &str) -> Result<f64, String> {
+/// The number `text` if `ok` holds for it, else a message naming it with `unit` and the
+/// valid range `range` (NaN fails every range).
+fn number_in(text: &str, ok: fn(f64) -> bool, unit: &str, range: &str) -> Result<f64, String> {
     let v: f64 = text
         .parse()
         .map_err(|_| format!("{text:?} is not a number"))?;
-    if (0.1..=120.0).contains(&v) {
+    if ok(v) {
         Ok(v)
     } else {
-        Err(format!("{v} Hz is outside 0.1 to 120"))
+        Err(format!("{v} {unit} is outside {range}"))
     }
+}
+
+/// A camera rate in Hz, 0.1 to 120.
+fn rate_hz(text: &str) -> Result<f64, String> {
+    number_in(text, |v| (0.1..=120.0).contains(&v), "Hz", "0.1 to 120")
 }
 
 /// A time limit in seconds, above 0 and at most a day.
 fn seconds(text: &str) -> Result<f64, String> {
-    let v: f64 = text
-        .parse()
-        .map_err(|_| format!("{text:?} is not a number"))?;
-    if v > 0.0 && v <= 86_400.0 {
-        Ok(v)
-    } else {
-        Err(format!("{v} s is outside (0, 86400]"))
-    }
+    number_in(text, |v| v > 0.0 && v <= 86_400.0, "s", "(0, 86400]")
 }
 
 /// A gripper opening in millimetres, above 0 and at most 1000.
 fn millimetres(text: &str) -> Result<f64, String> {
-    let v: f64 = text
-        .parse()
-        .map_err(|_| format!("{text:?} is not a number"))?;
-    if v > 0.0 && v <= 1000.0 {
-        Ok(v)
-    } else {
-        Err(format!("{v} mm is outside (0, 1000]"))
-    }
+    number_in(text, |v| v > 0.0 && v <= 1000.0, "mm", "(0, 1000]")
 }
 
 impl CameraArgs {
