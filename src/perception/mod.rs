@@ -13,6 +13,7 @@
 //!
 //! [`PinholeCamera`]: crate::model::camera::PinholeCamera
 
+pub mod detection;
 pub mod plane;
 
 pub use plane::{
