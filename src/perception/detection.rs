@@ -97,7 +97,9 @@ pub fn closest_symmetric(
     let order = order.max(1);
     let step = std::f64::consts::TAU / f64::from(order);
     (0..order)
-        .map(|k| rotation * UnitQuaternion::from_axis_angle(&Vector3::z_axis(), step * f64::from(k)))
+        .map(|k| {
+            rotation * UnitQuaternion::from_axis_angle(&Vector3::z_axis(), step * f64::from(k))
+        })
         .min_by(|a, b| a.angle_to(reference).total_cmp(&b.angle_to(reference)))
         .unwrap_or(*rotation)
 }

@@ -13,8 +13,17 @@
 //!
 //! [`PinholeCamera`]: crate::model::camera::PinholeCamera
 
+pub mod color;
+pub mod debug;
 pub mod detection;
+pub mod evaluate;
+pub mod frame;
+pub mod icp;
+pub mod model;
 pub mod plane;
+pub mod run;
+pub mod segment;
+pub mod shape;
 
 pub use plane::{
     DepthRange, Plane, PlaneError, PlaneOptions, SupportPlane, depth_points, fit_planes,

@@ -223,7 +223,8 @@ pub fn depth_points(
     Ok(points)
 }
 
-fn encoding_name(pixels: &Pixels) -> &'static str {
+/// The ROS encoding name of decoded pixels.
+pub(crate) fn encoding_name(pixels: &Pixels) -> &'static str {
     match pixels {
         Pixels::Rgb8(_) => "rgb8",
         Pixels::Rgba8(_) => "rgba8",

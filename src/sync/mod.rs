@@ -27,6 +27,7 @@
 
 pub mod error;
 pub mod rgbd;
+pub mod series;
 pub mod tf;
 
 pub use error::SyncError;
@@ -34,4 +35,5 @@ pub use rgbd::{
     FrameMeta, ImageKind, Intrinsics, IntrinsicsPolicy, Pairing, PairingReport, RgbdFrame,
     RgbdIndex, RgbdOptions, RgbdPair, Unpaired, pair_by_stamp,
 };
+pub use series::typed_series;
 pub use tf::{TfBuffer, TfError, TfKind, TfOptions, TfReport};

@@ -492,10 +492,21 @@ impl RgbdIndex {
         rec: &Recording,
         mut f: impl FnMut(&RgbdPair, RgbdFrame) -> Result<(), E>,
     ) -> Result<(), E> {
+        self.decode_pairs_where(rec, |_, _| true, |_, pair, frame| f(pair, frame))
+    }
+
+    /// [`RgbdIndex::decode_pairs`] for the pairs `keep(index, pair)` selects (index into
+    /// [`RgbdIndex::pairs`], also handed to `f`); the others are not decoded.
+    pub fn decode_pairs_where<E: From<SyncError>>(
+        &self,
+        rec: &Recording,
+        keep: impl Fn(usize, &RgbdPair) -> bool,
+        mut f: impl FnMut(usize, &RgbdPair, RgbdFrame) -> Result<(), E>,
+    ) -> Result<(), E> {
         let pairs = &self.pairing.pairs;
         let mut wanted: HashMap<(usize, i64, u32), (usize, bool)> =
             HashMap::with_capacity(2 * pairs.len());
-        for (i, p) in pairs.iter().enumerate() {
+        for (i, p) in pairs.iter().enumerate().filter(|(i, p)| keep(*i, p)) {
             wanted.insert(key(&p.color), (i, true));
             wanted.insert(key(&p.depth), (i, false));
         }
@@ -528,6 +539,7 @@ impl RgbdIndex {
                 (other, pixels)
             };
             f(
+                i,
                 pair,
                 RgbdFrame {
                     color,

@@ -1,0 +1,649 @@
+//! One RGB-D frame to detections: the [`Detector`] trait, and the classical detector that
+//! implements it ([`GeometricDetector`]): planes, brick pixels, regions, oriented boxes against
+//! the catalog, a pose from the top face and the box refined by ICP, and the gripper relation.
+//!
+//! The detector sits behind a trait so that a learned one (masks from a network, the same pose
+//! stage after it) can be added without touching tracking, queries or the writers.
+
+use nalgebra::{Isometry3, Matrix3, Point3, Rotation3, Translation3, UnitQuaternion, Vector3};
+
+use super::color::{Palette, srgb8_to_linear};
+use super::detection::{Detection, FitQuality, GripperRelation, yaw_symmetry_order};
+use super::icp::{IcpOptions, refine};
+use super::model::BrickModel;
+use super::plane::{DepthRange, PlaneOptions, fit_planes, support_planes};
+use super::segment::{
+    Cloud, Heights, Region, SegmentOptions, classify_brick_pixels, segment, split_layers,
+};
+use super::shape::{OrientedBox, canonical_types, fit_type, min_area_rect};
+use crate::model::camera::PinholeCamera;
+use crate::model::catalog::{BrickType, Catalog};
+use crate::msg::image::Pixels;
+use crate::pipeline::PerceptionSettings;
+use crate::synth::scene::STUD_HEIGHT_M;
+
+/// Distance (m) from the TCP within which a brick is the one between the fingers.
+pub const HELD_RADIUS_M: f64 = 0.03;
+/// Radius (m) of the sphere around the TCP and the flange whose image stands for the gripper's
+/// silhouette when deciding whether it hides part of a brick.
+pub const GRIPPER_RADIUS_M: f64 = 0.07;
+/// Farthest (m) a brick may be from a plate frame's origin and still be on that plate.
+pub const REGION_RADIUS_M: f64 = 0.3;
+/// Highest a support plane may stand above or below the largest, in brick layers.
+pub const SUPPORT_MAX_LAYERS: f64 = 0.8;
+/// Share of a region's outline with something nearer (or the image border)
+/// beside it above which its footprint may be cut.
+pub const TRUNCATED_OUTLINE: f64 = 0.12;
+/// Points of a region used by ICP at most (every k-th, in pixel order).
+const MAX_ICP_POINTS: usize = 600;
+
+/// What one frame gives a detector.
+#[derive(Debug, Clone, Copy)]
+pub struct FrameInput<'a> {
+    pub stamp_ns: i64,
+    pub frame_index: u64,
+    pub color: &'a Pixels,
+    pub depth: &'a Pixels,
+    pub camera: &'a PinholeCamera,
+    /// The camera's pose in the base frame at the frame stamp, when TF has it.
+    pub base_from_camera: Option<Isometry3<f64>>,
+    /// The TCP and the flange in the camera frame at the frame stamp, when TF has them.
+    pub tcp_in_camera: Option<Isometry3<f64>>,
+    pub flange_in_camera: Option<Isometry3<f64>>,
+    /// Plate frames (name, pose in base) that name a detection's region.
+    pub plates: &'a [(String, Isometry3<f64>)],
+}
+
+/// Why a region was not reported as a brick.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Rejection {
+    /// Too few points facing up to fit a top face.
+    NoTopFace,
+    /// Its footprint fits no catalog type (the arm, a highlight, two bricks merged).
+    NoCatalogType,
+    /// The type it fits does not come in its colour.
+    ColorNotInType,
+    /// ICP left too few points on the model.
+    PoorFit,
+    /// Something in front of it (the gripper, another brick) or the image border cuts its
+    /// outline, and a larger type would fit what is hidden: its type is not known from this
+    /// frame.
+    Truncated,
+}
+
+/// One frame's detections and what was set aside.
+#[derive(Debug, Clone, Default)]
+pub struct FrameDetections {
+    pub detections: Vec<Detection>,
+    pub rejected: Vec<(Rejection, u32)>,
+    /// Support planes found (table and plate tops).
+    pub support_planes: usize,
+}
+
+/// Why a frame could not be processed at all.
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum FrameError {
+    #[error(
+        "depth image {width}x{height} ({encoding}) is not a depth image of the camera's {camera_width}x{camera_height}"
+    )]
+    Depth {
+        width: u32,
+        height: u32,
+        encoding: &'static str,
+        camera_width: u32,
+        camera_height: u32,
+    },
+    #[error(
+        "colour image is {width}x{height}, the depth image {depth_width}x{depth_height}; perception needs depth aligned to colour"
+    )]
+    NotAligned {
+        width: u32,
+        height: u32,
+        depth_width: u32,
+        depth_height: u32,
+    },
+    #[error("colour image has no rgb8/bgr8/rgba8 pixels")]
+    NotColor,
+}
+
+/// A per-frame brick detector.
+pub trait Detector: Sync {
+    fn detect(&self, frame: &FrameInput<'_>) -> Result<FrameDetections, FrameError>;
+}
+
+/// The classical detector (see the module doc and [`super`]).
+#[derive(Debug, Clone)]
+pub struct GeometricDetector {
+    settings: PerceptionSettings,
+    palette: Palette,
+    pitch_m: f64,
+    layer_m: f64,
+    types: Vec<BrickType>,
+    models: Vec<BrickModel>,
+    colors: Vec<String>,
+}
+
+impl GeometricDetector {
+    pub fn new(catalog: &Catalog, settings: &PerceptionSettings) -> GeometricDetector {
+        let types: Vec<BrickType> = canonical_types(catalog).into_iter().cloned().collect();
+        let models = types
+            .iter()
+            .map(|t| BrickModel::new(t, catalog.stud_pitch_m))
+            .collect();
+        let palette = Palette::new(&catalog.palette, settings.color_max_delta_e);
+        GeometricDetector {
+            settings: settings.clone(),
+            colors: palette.names().to_vec(),
+            palette,
+            pitch_m: catalog.stud_pitch_m,
+            layer_m: catalog.layer_height_m,
+            types,
+            models,
+        }
+    }
+
+    fn depth_range(&self) -> DepthRange {
+        DepthRange {
+            min_m: self.settings.depth_min_m,
+            max_m: self.settings.depth_max_m,
+        }
+    }
+
+    fn plane_options(&self) -> PlaneOptions {
+        PlaneOptions {
+            inlier_m: self.settings.plane_inlier_m,
+            iterations: self.settings.plane_ransac_iterations,
+            min_inliers: 200,
+            max_planes: 3,
+            seed: 0x5eed,
+        }
+    }
+
+    fn segment_options(&self, camera: &PinholeCamera) -> SegmentOptions {
+        // The smallest type's top at 1 m covers this many pixels; a third of it at the
+        // farthest depth is the smallest region kept.
+        let smallest = self
+            .types
+            .iter()
+            .map(|t| f64::from(t.studs[0] * t.studs[1]))
+            .fold(f64::INFINITY, f64::min)
+            * self.pitch_m
+            * self.pitch_m;
+        let px_at_max = smallest * camera.fx * camera.fy / self.settings.depth_max_m.powi(2);
+        SegmentOptions {
+            min_height_m: self.settings.brick_min_height_m,
+            max_height_m: 8.0 * self.layer_m,
+            layer_m: self.layer_m,
+            depth_step_m: 4.0 / camera.fx.max(1.0) + 0.006,
+            min_pixels: (px_at_max / 3.0).max(6.0) as usize,
+        }
+    }
+}
+
+impl Detector for GeometricDetector {
+    fn detect(&self, frame: &FrameInput<'_>) -> Result<FrameDetections, FrameError> {
+        let cam = frame.camera;
+        let cloud = Cloud::from_depth(frame.depth, cam, self.depth_range()).ok_or_else(|| {
+            let (width, height) = frame.depth.dimensions();
+            FrameError::Depth {
+                width,
+                height,
+                encoding: super::plane::encoding_name(frame.depth),
+                camera_width: cam.width,
+                camera_height: cam.height,
+            }
+        })?;
+        if frame.color.dimensions() != frame.depth.dimensions() {
+            let (width, height) = frame.color.dimensions();
+            let (depth_width, depth_height) = frame.depth.dimensions();
+            return Err(FrameError::NotAligned {
+                width,
+                height,
+                depth_width,
+                depth_height,
+            });
+        }
+        let stride = (cam.width / 160).max(1);
+        let strided = cloud.strided(stride);
+        let planes = fit_planes(&strided, &self.plane_options()).unwrap_or_default();
+        // Plates are thinner than a brick layer: a parallel plane a layer or more above the
+        // largest is the tops of bricks standing on it, not something they stand on.
+        let support: Vec<_> = support_planes(&planes)
+            .into_iter()
+            .filter(|s| s.height_m.abs() < SUPPORT_MAX_LAYERS * self.layer_m)
+            .collect();
+        let mut out = FrameDetections {
+            support_planes: support.len(),
+            ..FrameDetections::default()
+        };
+        let Some(heights) = Heights::new(&cloud, &planes, &support, self.settings.plane_inlier_m)
+        else {
+            return Ok(out);
+        };
+        let options = self.segment_options(cam);
+        let classes = classify_brick_pixels(frame.color, &heights, &self.palette, &options)
+            .ok_or(FrameError::NotColor)?;
+        let regions: Vec<Region> = segment(&cloud, &heights, &classes, &options)
+            .into_iter()
+            .flat_map(|r| split_layers(r, &cloud, &heights, &options, STUD_HEIGHT_M))
+            .collect();
+        for region in &regions {
+            match self.instance(frame, &cloud, &heights, region) {
+                Ok(mut d) => {
+                    d.index = out.detections.len() as u32;
+                    out.detections.push(d);
+                }
+                Err(why) => out.rejected.push((why, region.pixels.len() as u32)),
+            }
+        }
+        Ok(out)
+    }
+}
+
+impl GeometricDetector {
+    /// A region to a detection, or why it is none.
+    fn instance(
+        &self,
+        frame: &FrameInput<'_>,
+        cloud: &Cloud,
+        heights: &Heights,
+        region: &Region,
+    ) -> Result<Detection, Rejection> {
+        let pts: Vec<Vector3<f64>> = region
+            .pixels
+            .iter()
+            .filter_map(|&i| cloud.point(i as usize))
+            .collect();
+        let top: Vec<Vector3<f64>> = region
+            .pixels
+            .iter()
+            .zip(&region.top)
+            .filter(|(_, t)| **t)
+            .filter_map(|(&i, _)| cloud.point(i as usize))
+            .collect();
+        if top.len() < 8 {
+            return Err(Rejection::NoTopFace);
+        }
+        let normal = fit_normal(&top, &heights.up);
+        let (e1, e2) = plane_basis(&normal);
+        let flat: Vec<[f64; 2]> = pts.iter().map(|p| [p.dot(&e1), p.dot(&e2)]).collect();
+        let obb = min_area_rect(&flat).ok_or(Rejection::NoCatalogType)?;
+        let type_refs: Vec<&BrickType> = self.types.iter().collect();
+        let fit = fit_type(
+            obb.size,
+            &type_refs,
+            self.pitch_m,
+            self.settings.box_size_tolerance_m,
+        )
+        .ok_or(Rejection::NoCatalogType)?;
+        let near_gripper = gripper_relation(
+            frame,
+            &Isometry3::translation(0.0, 0.0, -1.0),
+            region,
+            cloud.width,
+        ) != GripperRelation::Free;
+        let truncated =
+            near_gripper || occluded_outline_fraction(region, cloud) > TRUNCATED_OUTLINE;
+        let largest = self
+            .types
+            .iter()
+            .map(|t| t.studs[0] * t.studs[1])
+            .max()
+            .unwrap_or(0);
+        if truncated && fit.brick_type.studs[0] * fit.brick_type.studs[1] < largest {
+            return Err(Rejection::Truncated);
+        }
+        let color = self.colors[usize::from(region.class)].clone();
+        if !fit.brick_type.allows_color(&color) {
+            return Err(Rejection::ColorNotInType);
+        }
+        let ti = self
+            .types
+            .iter()
+            .position(|t| t.name == fit.brick_type.name)
+            .unwrap_or(0);
+        let model = &self.models[ti];
+        let start = initial_pose(&top, &normal, &e1, &e2, &obb, model);
+        let step = pts.len().div_ceil(MAX_ICP_POINTS).max(1);
+        let scene: Vec<Vector3<f64>> = pts.iter().step_by(step).copied().collect();
+        let coarse = refine(
+            model,
+            &scene,
+            start,
+            &IcpOptions {
+                inlier_m: 0.008,
+                max_iterations: 10,
+            },
+        )
+        .0;
+        let (pose, quality) = refine(model, &scene, coarse, &IcpOptions::default());
+        if quality.inlier_fraction < 0.5 {
+            return Err(Rejection::PoorFit);
+        }
+        let order = yaw_symmetry_order(model.studs);
+        let camera_pose = fold_yaw(&pose, frame.base_from_camera.as_ref(), order);
+        Ok(self.detection(
+            frame,
+            cloud,
+            heights,
+            region,
+            fit.error_m,
+            &obb,
+            color,
+            model,
+            camera_pose,
+            quality,
+        ))
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn detection(
+        &self,
+        frame: &FrameInput<'_>,
+        cloud: &Cloud,
+        heights: &Heights,
+        region: &Region,
+        box_error_m: f64,
+        obb: &OrientedBox,
+        color: String,
+        model: &BrickModel,
+        camera_pose: Isometry3<f64>,
+        fit: FitQuality,
+    ) -> Detection {
+        let z_axis = camera_pose.rotation * Vector3::z();
+        let tilt_deg = z_axis.dot(&heights.up).clamp(-1.0, 1.0).acos().to_degrees();
+        let centre = camera_pose.translation.vector;
+        let level = heights.levels[usize::from(region.support)];
+        let bottom_height_m =
+            heights.up.dot(&centre) + heights.offset_m - level - model.size_m[2] / 2.0;
+        let delta_e = self.region_delta_e(frame.color, region);
+        let color_score = (1.0 - delta_e / self.settings.color_max_delta_e).clamp(0.0, 1.0);
+        let geometry_score =
+            (1.0 - box_error_m / self.settings.box_size_tolerance_m).clamp(0.0, 1.0);
+        let base_pose = frame.base_from_camera.map(|b| b * camera_pose);
+        Detection {
+            stamp_ns: frame.stamp_ns,
+            frame_index: frame.frame_index,
+            index: 0,
+            color,
+            brick_type: model.type_name.clone(),
+            color_delta_e: delta_e,
+            box_size_m: obb.size,
+            score: (color_score + geometry_score + fit.inlier_fraction) / 3.0,
+            camera_pose,
+            base_pose,
+            tilt_deg,
+            bottom_height_m,
+            fit,
+            visible_fraction: visible_fraction(model, &camera_pose, frame.camera, cloud),
+            pixels: region.pixels.len() as u32,
+            bbox: pixel_bbox(&region.pixels, cloud.width),
+            gripper: gripper_relation(frame, &camera_pose, region, cloud.width),
+            region: region_name(frame.plates, base_pose.as_ref()),
+        }
+    }
+
+    /// ΔE of the region's mean colour against its palette colour.
+    fn region_delta_e(&self, color: &Pixels, region: &Region) -> f64 {
+        let mut sum = [0.0; 3];
+        let mut n = 0.0;
+        for &i in &region.pixels {
+            if let Some(rgb) = rgb_at(color, i as usize) {
+                let l = srgb8_to_linear(rgb);
+                for k in 0..3 {
+                    sum[k] += l[k];
+                }
+                n += 1.0;
+            }
+        }
+        if n == 0.0 {
+            return f64::INFINITY;
+        }
+        let mean = sum.map(|s| s / n);
+        self.palette.delta_e_to(mean, region.class)
+    }
+}
+
+fn rgb_at(color: &Pixels, i: usize) -> Option<[u8; 3]> {
+    match color {
+        Pixels::Rgb8(img) => img
+            .as_raw()
+            .get(3 * i..3 * i + 3)
+            .map(|s| [s[0], s[1], s[2]]),
+        Pixels::Rgba8(img) => img
+            .as_raw()
+            .get(4 * i..4 * i + 3)
+            .map(|s| [s[0], s[1], s[2]]),
+        _ => None,
+    }
+}
+
+/// Unit normal of the least-squares plane of `points`, turned to `up`'s side.
+fn fit_normal(points: &[Vector3<f64>], up: &Vector3<f64>) -> Vector3<f64> {
+    let n = points.len() as f64;
+    let c = points.iter().sum::<Vector3<f64>>() / n;
+    let mut cov = Matrix3::zeros();
+    for p in points {
+        let d = p - c;
+        cov += d * d.transpose();
+    }
+    let eig = cov.symmetric_eigen();
+    let k = eig.eigenvalues.imin();
+    let normal = eig.eigenvectors.column(k).into_owned();
+    let normal = if normal.dot(up) < 0.0 {
+        -normal
+    } else {
+        normal
+    };
+    if normal.iter().all(|v| v.is_finite()) && normal.norm() > 0.5 {
+        normal.normalize()
+    } else {
+        *up
+    }
+}
+
+/// Two unit vectors completing `n` to a right-handed basis.
+fn plane_basis(n: &Vector3<f64>) -> (Vector3<f64>, Vector3<f64>) {
+    let helper = if n.x.abs() < 0.9 {
+        Vector3::x()
+    } else {
+        Vector3::y()
+    };
+    let e1 = n.cross(&helper).normalize();
+    let e2 = n.cross(&e1);
+    (e1, e2)
+}
+
+/// The pose from the top face and the footprint box: z along the face normal, x along the
+/// type's first stud count, the centre half a body below the face under the box centre.
+fn initial_pose(
+    top: &[Vector3<f64>],
+    normal: &Vector3<f64>,
+    e1: &Vector3<f64>,
+    e2: &Vector3<f64>,
+    obb: &OrientedBox,
+    model: &BrickModel,
+) -> Isometry3<f64> {
+    // The face itself, not the stud tops: a low quantile of the top points' heights.
+    let mut levels: Vec<f64> = top.iter().map(|p| p.dot(normal)).collect();
+    levels.sort_by(f64::total_cmp);
+    let face = levels[levels.len() * 3 / 10];
+    let long = e1 * obb.axis[0] + e2 * obb.axis[1];
+    let x = if model.size_m[0] >= model.size_m[1] {
+        long
+    } else {
+        normal.cross(&long)
+    };
+    let y = normal.cross(&x);
+    let rot = Rotation3::from_basis_unchecked(&[x, y, *normal]);
+    let centre = e1 * obb.centre[0] + e2 * obb.centre[1] + normal * (face - model.size_m[2] / 2.0);
+    Isometry3::from_parts(
+        Translation3::from(centre),
+        UnitQuaternion::from_rotation_matrix(&rot),
+    )
+}
+
+/// The twin of `camera_from_model` under the yaw symmetry whose x axis points most along the
+/// base x axis (the camera's x without a base frame), so that one brick always gets one yaw.
+fn fold_yaw(
+    camera_from_model: &Isometry3<f64>,
+    base_from_camera: Option<&Isometry3<f64>>,
+    order: u32,
+) -> Isometry3<f64> {
+    let reference = match base_from_camera {
+        Some(b) => b.rotation.inverse() * Vector3::x(),
+        None => Vector3::x(),
+    };
+    let step = std::f64::consts::TAU / f64::from(order.max(1));
+    let best = (0..order.max(1))
+        .map(|k| {
+            camera_from_model.rotation
+                * UnitQuaternion::from_axis_angle(&Vector3::z_axis(), step * f64::from(k))
+        })
+        .max_by(|a, b| {
+            (a * Vector3::x())
+                .dot(&reference)
+                .total_cmp(&(b * Vector3::x()).dot(&reference))
+        })
+        .unwrap_or(camera_from_model.rotation);
+    Isometry3::from_parts(camera_from_model.translation, best)
+}
+
+/// Fraction of the model's camera-facing points whose pixel shows them (depth within 6 mm).
+pub(crate) fn visible_fraction(
+    model: &BrickModel,
+    camera_from_model: &Isometry3<f64>,
+    camera: &PinholeCamera,
+    cloud: &Cloud,
+) -> f64 {
+    let (mut facing, mut seen) = (0usize, 0usize);
+    for (p, n) in model.points.iter().zip(&model.normals).step_by(3) {
+        let pc = camera_from_model * Point3::from(*p);
+        if (camera_from_model.rotation * n).dot(&(-pc.coords)) <= 0.0 {
+            continue;
+        }
+        facing += 1;
+        let Some(uv) = camera.project(pc.coords.into()) else {
+            continue;
+        };
+        let Some([u, v]) = camera.pixel_at(uv) else {
+            continue;
+        };
+        let i = v as usize * cloud.width as usize + u as usize;
+        if let Some(obs) = cloud.point(i)
+            && (obs.z - pc.z).abs() < 0.006
+        {
+            seen += 1;
+        }
+    }
+    if facing == 0 {
+        0.0
+    } else {
+        seen as f64 / facing as f64
+    }
+}
+
+fn pixel_bbox(pixels: &[u32], width: u32) -> [u32; 4] {
+    let mut b = [u32::MAX, u32::MAX, 0, 0];
+    for &i in pixels {
+        let (u, v) = (i % width, i / width);
+        b[0] = b[0].min(u);
+        b[1] = b[1].min(v);
+        b[2] = b[2].max(u);
+        b[3] = b[3].max(v);
+    }
+    b
+}
+
+/// Held when the brick's centre is within [`HELD_RADIUS_M`] of the TCP; occluded when its
+/// pixels come within the image of a [`GRIPPER_RADIUS_M`] sphere around the TCP or the flange.
+fn gripper_relation(
+    frame: &FrameInput<'_>,
+    camera_pose: &Isometry3<f64>,
+    region: &Region,
+    width: u32,
+) -> GripperRelation {
+    let Some(tcp) = frame.tcp_in_camera else {
+        return GripperRelation::Free;
+    };
+    if (tcp.translation.vector - camera_pose.translation.vector).norm() <= HELD_RADIUS_M {
+        return GripperRelation::Held;
+    }
+    let cam = frame.camera;
+    let spheres = [Some(tcp), frame.flange_in_camera];
+    let bbox = pixel_bbox(&region.pixels, width);
+    for s in spheres.into_iter().flatten() {
+        let c = s.translation.vector;
+        if c.z <= 0.0 {
+            continue;
+        }
+        let Some(uv) = cam.project([c.x, c.y, c.z]) else {
+            continue;
+        };
+        let r_px = GRIPPER_RADIUS_M * cam.fx / c.z;
+        let nearest_u = uv[0].clamp(f64::from(bbox[0]), f64::from(bbox[2]));
+        let nearest_v = uv[1].clamp(f64::from(bbox[1]), f64::from(bbox[3]));
+        if (uv[0] - nearest_u).hypot(uv[1] - nearest_v) <= r_px {
+            return GripperRelation::Occluded;
+        }
+    }
+    GripperRelation::Free
+}
+
+/// The plate whose frame origin is nearest (within [`REGION_RADIUS_M`] in the table plane), or
+/// `table`; empty without a base pose.
+fn region_name(plates: &[(String, Isometry3<f64>)], base_pose: Option<&Isometry3<f64>>) -> String {
+    let Some(pose) = base_pose else {
+        return String::new();
+    };
+    let p = pose.translation.vector;
+    plates
+        .iter()
+        .map(|(name, plate)| {
+            let o = plate.translation.vector;
+            (name, (p.x - o.x).hypot(p.y - o.y))
+        })
+        .filter(|(_, d)| *d <= REGION_RADIUS_M)
+        .min_by(|a, b| a.1.total_cmp(&b.1))
+        .map_or_else(|| "table".to_string(), |(n, _)| n.clone())
+}
+
+/// The share of `region`'s outline pixels with a neighbour outside the region that is nearer
+/// the camera by more than 15 mm or lies off the image. A neighbour without depth does not
+/// count: depth cameras lose pixels along every edge (the D435's invalid band, synth's
+/// grazing-angle dropout).
+fn occluded_outline_fraction(region: &Region, cloud: &Cloud) -> f64 {
+    let (w, h) = (cloud.width as i64, cloud.height as i64);
+    let inside: std::collections::HashSet<u32> = region.pixels.iter().copied().collect();
+    let (mut outline, mut occluded) = (0usize, 0usize);
+    for &i in &region.pixels {
+        let (u, v) = (i64::from(i) % w, i64::from(i) / w);
+        let z = cloud.points[i as usize][2];
+        let mut edge = false;
+        let mut hidden = false;
+        for (du, dv) in [(-1, 0), (1, 0), (0, -1), (0, 1)] {
+            let (nu, nv) = (u + du, v + dv);
+            if nu < 0 || nv < 0 || nu >= w || nv >= h {
+                edge = true;
+                hidden = true;
+                continue;
+            }
+            let j = (nv * w + nu) as u32;
+            if inside.contains(&j) {
+                continue;
+            }
+            edge = true;
+            let zn = cloud.points[j as usize][2];
+            if zn.is_finite() && zn < z - 0.015 {
+                hidden = true;
+            }
+        }
+        outline += usize::from(edge);
+        occluded += usize::from(hidden);
+    }
+    if outline == 0 {
+        0.0
+    } else {
+        occluded as f64 / outline as f64
+    }
+}

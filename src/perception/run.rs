@@ -1,0 +1,290 @@
+//! Perception over a whole recording: RGB-D pairs from [`crate::sync`], the camera's and the
+//! gripper's poses from TF at each frame's stamp, a [`Detector`] on each selected frame, in
+//! parallel batches (rayon) handed on in frame order, so memory holds one batch of frames
+//! whatever the recording's length.
+//!
+//! A frame that cannot be processed (no intrinsics, a depth image of the wrong size) is skipped
+//! and counted, with the first such error kept for the summary: the other frames are not lost.
+
+use std::path::PathBuf;
+
+use nalgebra::Isometry3;
+use rayon::prelude::*;
+
+use super::detection::Detection;
+use super::frame::{Detector, FrameError, FrameInput, Rejection};
+use crate::ingest::Recording;
+use crate::model::camera::PinholeCamera;
+use crate::pipeline::Pipeline;
+use crate::progress::Progress;
+use crate::sync::{RgbdFrame, RgbdIndex, RgbdPair, SyncError, TfBuffer};
+
+/// Which frames [`perceive`] looks at.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct PerceiveOptions {
+    /// Every `every`-th RGB-D pair (1: all).
+    pub every: u64,
+    /// First colour stamp taken (ns), inclusive.
+    pub start_ns: Option<i64>,
+    /// Last colour stamp taken (ns), inclusive.
+    pub end_ns: Option<i64>,
+    /// Frames decoded and detected together (a batch's pixels are held at once).
+    pub batch: usize,
+}
+
+impl Default for PerceiveOptions {
+    fn default() -> Self {
+        PerceiveOptions {
+            every: 1,
+            start_ns: None,
+            end_ns: None,
+            batch: 16,
+        }
+    }
+}
+
+impl PerceiveOptions {
+    fn keeps(&self, index: usize, pair: &RgbdPair) -> bool {
+        let t = pair.color.stamp_ns;
+        index as u64 % self.every.max(1) == 0
+            && self.start_ns.is_none_or(|s| t >= s)
+            && self.end_ns.is_none_or(|e| t <= e)
+    }
+}
+
+/// One perceived frame, as handed to the caller in frame order.
+#[derive(Debug, Clone)]
+pub struct PerceivedFrame {
+    pub frame_index: u64,
+    pub stamp_ns: i64,
+    pub camera: PinholeCamera,
+    pub base_from_camera: Option<Isometry3<f64>>,
+    pub tcp_in_base: Option<Isometry3<f64>>,
+    pub detections: Vec<Detection>,
+    pub rejected: Vec<(Rejection, u32)>,
+}
+
+/// What [`perceive`] saw.
+#[derive(Debug, Default)]
+pub struct PerceiveSummary {
+    /// RGB-D pairs in the recording.
+    pub pairs: usize,
+    /// Frames perceived.
+    pub frames: u64,
+    pub detections: u64,
+    /// Regions set aside (not a catalog type, no top face, …).
+    pub rejected: u64,
+    /// Frames skipped for an error, and the first such error.
+    pub skipped: u64,
+    pub first_skip: Option<PerceptionError>,
+    /// Frames without the camera's pose in the base frame (detections have no base pose).
+    pub without_base_pose: u64,
+}
+
+/// Why perception of a recording stopped, or a frame was skipped.
+#[derive(Debug, thiserror::Error)]
+pub enum PerceptionError {
+    #[error(transparent)]
+    Sync(#[from] SyncError),
+    #[error("{}: frame {frame_index} (stamp {stamp_ns} ns): {error}", path.display())]
+    Frame {
+        path: PathBuf,
+        frame_index: u64,
+        stamp_ns: i64,
+        error: FrameError,
+    },
+    #[error("{}: the recording has no RGB-D pairs on {color} and {depth}", path.display())]
+    NoFrames {
+        path: PathBuf,
+        color: String,
+        depth: String,
+    },
+}
+
+impl PerceptionError {
+    /// Whether the recording (or the pipeline's topic names), not the machine, is at fault.
+    pub fn is_bad_input(&self) -> bool {
+        true
+    }
+}
+
+/// The static and dynamic context of a recording's frames.
+pub struct Context<'a> {
+    pub rec: &'a Recording,
+    pub pipeline: &'a Pipeline,
+    pub tf: TfBuffer,
+    pub rgbd: RgbdIndex,
+    plates: Vec<(String, Isometry3<f64>)>,
+}
+
+impl<'a> Context<'a> {
+    /// Reads TF and pairs the RGB-D frames of `rec` under `pipeline`.
+    pub fn new(rec: &'a Recording, pipeline: &'a Pipeline) -> Result<Context<'a>, PerceptionError> {
+        let tf = TfBuffer::from_recording(rec, pipeline.tf_options())?;
+        let rgbd = RgbdIndex::build(rec, &pipeline.rgbd_options())?;
+        if rgbd.pairs().is_empty() {
+            return Err(PerceptionError::NoFrames {
+                path: rec.path().to_path_buf(),
+                color: pipeline.topics.color.clone(),
+                depth: pipeline.topics.depth.clone(),
+            });
+        }
+        let f = &pipeline.frames;
+        let plates = [&f.assembly_plate, &f.pick_plate]
+            .into_iter()
+            .filter_map(|name| {
+                let t = rec.start_ns().unwrap_or(0);
+                tf.lookup(&f.base, name, t).ok().map(|p| (name.clone(), p))
+            })
+            .collect();
+        Ok(Context {
+            rec,
+            pipeline,
+            tf,
+            rgbd,
+            plates,
+        })
+    }
+
+    /// The plates found on TF (name, pose in base).
+    pub fn plates(&self) -> &[(String, Isometry3<f64>)] {
+        &self.plates
+    }
+}
+
+/// The part of a [`Context`] the parallel detection reads (a [`Recording`] is not `Sync`).
+struct Shared<'c> {
+    path: &'c std::path::Path,
+    pipeline: &'c Pipeline,
+    tf: &'c TfBuffer,
+    plates: &'c [(String, Isometry3<f64>)],
+}
+
+impl Shared<'_> {
+    fn base_from(&self, frame: &str, stamp_ns: i64) -> Option<Isometry3<f64>> {
+        self.tf
+            .lookup(&self.pipeline.frames.base, frame, stamp_ns)
+            .ok()
+    }
+
+    fn detect_one(
+        &self,
+        detector: &dyn Detector,
+        index: u64,
+        pair: &RgbdPair,
+        pixels: &RgbdFrame,
+        camera: PinholeCamera,
+    ) -> Result<PerceivedFrame, PerceptionError> {
+        let stamp_ns = pair.color.stamp_ns;
+        let base_from_camera = self.base_from(&pair.color.frame_id, stamp_ns);
+        let flange_in_base = self.base_from(&self.pipeline.frames.tool0, stamp_ns);
+        let tcp_in_base =
+            flange_in_base.map(|f| f * self.pipeline.gripper_model().flange_from_tcp());
+        let in_camera = |p: Option<Isometry3<f64>>| match (base_from_camera, p) {
+            (Some(b), Some(p)) => Some(b.inverse() * p),
+            _ => None,
+        };
+        let input = FrameInput {
+            stamp_ns,
+            frame_index: index,
+            color: &pixels.color,
+            depth: &pixels.depth,
+            camera: &camera,
+            base_from_camera,
+            tcp_in_camera: in_camera(tcp_in_base),
+            flange_in_camera: in_camera(flange_in_base),
+            plates: self.plates,
+        };
+        let found = detector
+            .detect(&input)
+            .map_err(|error| PerceptionError::Frame {
+                path: self.path.to_path_buf(),
+                frame_index: index,
+                stamp_ns,
+                error,
+            })?;
+        Ok(PerceivedFrame {
+            frame_index: index,
+            stamp_ns,
+            camera,
+            base_from_camera,
+            tcp_in_base,
+            detections: found.detections,
+            rejected: found.rejected,
+        })
+    }
+}
+
+/// Runs `detector` on the frames `options` selects and hands each perceived frame, with its
+/// pixels, to `sink` in frame order.
+pub fn perceive<E: From<PerceptionError> + From<SyncError>>(
+    ctx: &Context<'_>,
+    detector: &dyn Detector,
+    options: &PerceiveOptions,
+    progress: &dyn Progress,
+    mut sink: impl FnMut(PerceivedFrame, &RgbdFrame) -> Result<(), E>,
+) -> Result<PerceiveSummary, E> {
+    let pairs = ctx.rgbd.pairs();
+    let selected = pairs
+        .iter()
+        .enumerate()
+        .filter(|(i, p)| options.keeps(*i, p))
+        .count();
+    progress.start(selected as u64, "frames");
+    let mut summary = PerceiveSummary {
+        pairs: pairs.len(),
+        ..PerceiveSummary::default()
+    };
+    let shared = Shared {
+        path: ctx.rec.path(),
+        pipeline: ctx.pipeline,
+        tf: &ctx.tf,
+        plates: &ctx.plates,
+    };
+    let mut batch: Vec<(u64, RgbdPair, RgbdFrame)> = Vec::with_capacity(options.batch.max(1));
+    let mut flush = |batch: &mut Vec<(u64, RgbdPair, RgbdFrame)>,
+                     summary: &mut PerceiveSummary|
+     -> Result<(), E> {
+        let cameras: Vec<Result<PinholeCamera, PerceptionError>> = batch
+            .iter()
+            .map(|(_, pair, _)| Ok(ctx.rgbd.intrinsics(ctx.rec, &pair.color)?.camera))
+            .collect();
+        let results: Vec<Result<PerceivedFrame, PerceptionError>> = batch
+            .par_iter()
+            .zip(cameras)
+            .map(|((i, pair, px), camera)| shared.detect_one(detector, *i, pair, px, camera?))
+            .collect();
+        for ((_, _, px), result) in batch.iter().zip(results) {
+            match result {
+                Ok(frame) => {
+                    summary.frames += 1;
+                    summary.detections += frame.detections.len() as u64;
+                    summary.rejected += frame.rejected.len() as u64;
+                    summary.without_base_pose += u64::from(frame.base_from_camera.is_none());
+                    sink(frame, px)?;
+                }
+                Err(e) => {
+                    summary.skipped += 1;
+                    summary.first_skip.get_or_insert(e);
+                }
+            }
+            progress.advance(1);
+        }
+        batch.clear();
+        Ok(())
+    };
+    ctx.rgbd.decode_pairs_where(
+        ctx.rec,
+        |i, p| options.keeps(i, p),
+        |i, pair, px| -> Result<(), E> {
+            batch.push((i as u64, pair.clone(), px));
+            if batch.len() >= options.batch.max(1) {
+                flush(&mut batch, &mut summary)?;
+            }
+            Ok(())
+        },
+    )?;
+    flush(&mut batch, &mut summary)?;
+    progress.finish();
+    Ok(summary)
+}

@@ -1,0 +1,384 @@
+//! What stands above the plates, split into instances: the per-pixel geometry of a frame
+//! ([`Cloud`]), each pixel's height above the support plane under it ([`Heights`]), and the
+//! connected regions of brick pixels ([`segment`]).
+//!
+//! Geometry first: a pixel belongs to a brick when it stands at least
+//! `perception.brick_min_height_m` above the support plane below it (the highest plate or table
+//! plane it is not under), so a green brick on a green plate is found by its height. Colour
+//! second: neighbouring brick pixels join one region only when they have the same palette
+//! colour (see [`super::color`]) and are within a depth step of each other; so touching bricks
+//! of different colours, and a brick in front of the arm, come apart. A region of one colour
+//! that holds bricks stacked on each other is split by height ([`split_layers`]): its top face
+//! stands at a whole number of layers (plus studs) above the support, and what lies more than a
+//! layer below that top is another brick under it.
+//!
+//! Heights, not surface normals, decide what is a top face: a depth camera's millimetre steps
+//! make a normal from neighbouring pixels too noisy at a brick's scale (a 1 mm step over the
+//! 3 mm between two pixels at 0.5 m tilts it by 18°).
+
+use nalgebra::Vector3;
+
+use super::color::{ColorClass, NO_COLOR, Palette};
+use super::plane::{DepthRange, Plane, SupportPlane};
+use crate::model::camera::PinholeCamera;
+use crate::msg::image::Pixels;
+
+/// A depth pixel back-projected into the optical frame (m); NaN where there is no reading.
+#[derive(Debug, Clone)]
+pub struct Cloud {
+    pub width: u32,
+    pub height: u32,
+    pub points: Vec<[f32; 3]>,
+}
+
+impl Cloud {
+    /// Every pixel of `depth` back-projected through `camera`, readings outside `range` NaN.
+    /// `None` when `depth` is no depth image or not the camera's size.
+    pub fn from_depth(depth: &Pixels, camera: &PinholeCamera, range: DepthRange) -> Option<Cloud> {
+        let (width, height) = depth.dimensions();
+        if (width, height) != (camera.width, camera.height) {
+            return None;
+        }
+        let scale_m: f32 = match depth {
+            Pixels::Depth16(_) => 1e-3,
+            Pixels::Depth32F(_) => 1.0,
+            _ => return None,
+        };
+        let (fx, fy, cx, cy) = (
+            camera.fx as f32,
+            camera.fy as f32,
+            camera.cx as f32,
+            camera.cy as f32,
+        );
+        let (min, max) = (range.min_m as f32, range.max_m as f32);
+        let raw = |i: usize| -> f32 {
+            match depth {
+                Pixels::Depth16(img) => f32::from(img.as_raw()[i]),
+                Pixels::Depth32F(img) => img.as_raw()[i],
+                _ => f32::NAN,
+            }
+        };
+        let n = width as usize * height as usize;
+        let mut points = Vec::with_capacity(n);
+        for v in 0..height as usize {
+            for u in 0..width as usize {
+                let z = raw(v * width as usize + u) * scale_m;
+                if z.is_finite() && z > 0.0 && z >= min && z <= max {
+                    let x = (u as f32 - cx) * z / fx;
+                    let y = (v as f32 - cy) * z / fy;
+                    points.push([x, y, z]);
+                } else {
+                    points.push([f32::NAN; 3]);
+                }
+            }
+        }
+        Some(Cloud {
+            width,
+            height,
+            points,
+        })
+    }
+
+    /// The point of pixel `i` if it has a reading.
+    #[inline]
+    pub fn point(&self, i: usize) -> Option<Vector3<f64>> {
+        let p = self.points[i];
+        p[2].is_finite()
+            .then(|| Vector3::new(f64::from(p[0]), f64::from(p[1]), f64::from(p[2])))
+    }
+
+    /// Every `stride`-th valid point of every `stride`-th row (for plane fitting).
+    pub fn strided(&self, stride: u32) -> Vec<[f64; 3]> {
+        let stride = stride.max(1) as usize;
+        let mut out = Vec::new();
+        for v in (0..self.height as usize).step_by(stride) {
+            for u in (0..self.width as usize).step_by(stride) {
+                if let Some(p) = self.point(v * self.width as usize + u) {
+                    out.push([p.x, p.y, p.z]);
+                }
+            }
+        }
+        out
+    }
+}
+
+/// Each pixel's height above the support plane under it.
+#[derive(Debug, Clone)]
+pub struct Heights {
+    /// Up: the largest support plane's normal (towards the camera), optical frame.
+    pub up: Vector3<f64>,
+    /// Offset of the largest support plane (`up · x + offset = 0`).
+    pub offset_m: f64,
+    /// Heights (m) of the support planes above the largest, ascending.
+    pub levels: Vec<f64>,
+    /// Height (m) above the support plane under each pixel; NaN without a reading.
+    pub h: Vec<f32>,
+    /// Index into `levels` of the plane under each pixel (meaningless where `h` is NaN).
+    pub support: Vec<u8>,
+}
+
+impl Heights {
+    /// Heights of `cloud`'s points over `support` planes of `planes`; `inlier_m` is how far
+    /// under a plane a point may be and still stand on it. `None` without a support plane.
+    pub fn new(
+        cloud: &Cloud,
+        planes: &[Plane],
+        support: &[SupportPlane],
+        inlier_m: f64,
+    ) -> Option<Heights> {
+        let largest = support.iter().find(|s| s.height_m == 0.0)?;
+        let base = &planes[largest.index];
+        let up = base.normal;
+        let levels: Vec<f64> = support.iter().map(|s| s.height_m).collect();
+        let mut h = Vec::with_capacity(cloud.points.len());
+        let mut under = Vec::with_capacity(cloud.points.len());
+        for p in &cloud.points {
+            if !p[2].is_finite() {
+                h.push(f32::NAN);
+                under.push(0);
+                continue;
+            }
+            let above = up.x * f64::from(p[0])
+                + up.y * f64::from(p[1])
+                + up.z * f64::from(p[2])
+                + base.offset_m;
+            let k = levels
+                .iter()
+                .rposition(|&level| above >= level - inlier_m)
+                .unwrap_or(0);
+            h.push((above - levels[k]) as f32);
+            under.push(k.min(u8::MAX as usize) as u8);
+        }
+        Some(Heights {
+            up,
+            offset_m: base.offset_m,
+            levels,
+            h,
+            support: under,
+        })
+    }
+}
+
+/// How [`segment`] splits brick pixels.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SegmentOptions {
+    /// Lowest height of a brick pixel (`perception.brick_min_height_m`).
+    pub min_height_m: f64,
+    /// Highest height of a brick pixel: above it is the arm (eight layers).
+    pub max_height_m: f64,
+    /// The catalog's layer height.
+    pub layer_m: f64,
+    /// Largest 3D distance (m) between neighbouring pixels of one region, at one metre; it
+    /// grows with depth like a pixel's footprint.
+    pub depth_step_m: f64,
+    /// Fewest pixels of a region.
+    pub min_pixels: usize,
+}
+
+/// A connected region of brick pixels of one colour and layer.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Region {
+    pub class: ColorClass,
+    /// Layer index (0: standing on the support plane).
+    pub layer: u32,
+    /// Pixel indices (row-major), ascending.
+    pub pixels: Vec<u32>,
+    /// Which pixels face up (top faces), parallel to `pixels`.
+    pub top: Vec<bool>,
+    /// The support level under the region (index into [`Heights::levels`]).
+    pub support: u8,
+}
+
+/// Colour class of every pixel that stands within the brick height band, [`NO_COLOR`]
+/// elsewhere.
+pub fn classify_brick_pixels(
+    color: &Pixels,
+    heights: &Heights,
+    palette: &Palette,
+    options: &SegmentOptions,
+) -> Option<Vec<ColorClass>> {
+    let rgb = |i: usize| -> Option<[u8; 3]> {
+        match color {
+            Pixels::Rgb8(img) => {
+                let raw = img.as_raw();
+                Some([raw[3 * i], raw[3 * i + 1], raw[3 * i + 2]])
+            }
+            Pixels::Rgba8(img) => {
+                let raw = img.as_raw();
+                Some([raw[4 * i], raw[4 * i + 1], raw[4 * i + 2]])
+            }
+            _ => None,
+        }
+    };
+    rgb(0)?;
+    let (lo, hi) = (options.min_height_m as f32, options.max_height_m as f32);
+    Some(
+        heights
+            .h
+            .iter()
+            .enumerate()
+            .map(|(i, &h)| {
+                if h >= lo && h <= hi {
+                    rgb(i).map_or(NO_COLOR, |c| palette.classify_pixel(c))
+                } else {
+                    NO_COLOR
+                }
+            })
+            .collect(),
+    )
+}
+
+/// The regions of brick pixels (see the module doc), each at least `min_pixels` large, before
+/// [`split_layers`].
+pub fn segment(
+    cloud: &Cloud,
+    heights: &Heights,
+    classes: &[ColorClass],
+    options: &SegmentOptions,
+) -> Vec<Region> {
+    let (w, hgt) = (cloud.width as usize, cloud.height as usize);
+    let joins = |a: usize, b: usize| -> bool {
+        if classes[a] == NO_COLOR || classes[a] != classes[b] {
+            return false;
+        }
+        let (pa, pb) = (cloud.points[a], cloud.points[b]);
+        let step = options.depth_step_m as f32 * pa[2].max(0.1);
+        let d2 = (pa[0] - pb[0]).powi(2) + (pa[1] - pb[1]).powi(2) + (pa[2] - pb[2]).powi(2);
+        d2 <= step * step
+    };
+    let mut regions = Vec::new();
+    for pixels in components(w, hgt, |i| classes[i] != NO_COLOR, joins) {
+        let first = pixels[0] as usize;
+        regions.push(Region {
+            class: classes[first],
+            layer: 0,
+            top: Vec::new(),
+            support: heights.support[first],
+            pixels,
+        });
+    }
+    regions.retain(|r| r.pixels.len() >= options.min_pixels);
+    regions
+}
+
+/// Connected components (4-neighbour) of the pixels `member` selects, neighbours joined when
+/// `joins(a, b)`; each component's pixel indices ascending.
+pub fn components(
+    width: usize,
+    height: usize,
+    member: impl Fn(usize) -> bool,
+    joins: impl Fn(usize, usize) -> bool,
+) -> Vec<Vec<u32>> {
+    let mut label = vec![false; width * height];
+    let mut out = Vec::new();
+    let mut stack = Vec::new();
+    for seed in 0..width * height {
+        if label[seed] || !member(seed) {
+            continue;
+        }
+        let mut pixels = Vec::new();
+        label[seed] = true;
+        stack.push(seed);
+        while let Some(i) = stack.pop() {
+            pixels.push(i as u32);
+            let (u, v) = (i % width, i / width);
+            let mut visit = |j: usize| {
+                if !label[j] && member(j) && joins(i, j) {
+                    label[j] = true;
+                    stack.push(j);
+                }
+            };
+            if u > 0 {
+                visit(i - 1);
+            }
+            if u + 1 < width {
+                visit(i + 1);
+            }
+            if v > 0 {
+                visit(i - width);
+            }
+            if v + 1 < height {
+                visit(i + width);
+            }
+        }
+        pixels.sort_unstable();
+        out.push(pixels);
+    }
+    out
+}
+
+/// How far (m) below a top face's nominal height its pixels may lie (a tilted brick's low
+/// edge), and how far above (studs and a seat gap).
+const TOP_BELOW_M: f64 = 0.005;
+const TOP_ABOVE_M: f64 = 0.012;
+
+/// The layer whose top face stands at `h_m` (studs included) above the support.
+pub fn layer_of_top(h_m: f64, layer_m: f64, stud_m: f64) -> u32 {
+    (((h_m - stud_m / 2.0) / layer_m).round() - 1.0).max(0.0) as u32
+}
+
+/// A region split into bricks stacked on each other (see the module doc): the top brick,
+/// with its top-face pixels marked, then the bricks under it, each again connected.
+pub fn split_layers(
+    region: Region,
+    cloud: &Cloud,
+    heights: &Heights,
+    options: &SegmentOptions,
+    stud_m: f64,
+) -> Vec<Region> {
+    let mut out = Vec::new();
+    let mut pending = vec![region];
+    while let Some(r) = pending.pop() {
+        let mut hs: Vec<f64> = r
+            .pixels
+            .iter()
+            .map(|&i| f64::from(heights.h[i as usize]))
+            .collect();
+        hs.sort_by(f64::total_cmp);
+        let h_top = hs[(hs.len() * 95 / 100).min(hs.len() - 1)];
+        let layer = layer_of_top(h_top, options.layer_m, stud_m);
+        let face = f64::from(layer + 1) * options.layer_m;
+        let floor = f64::from(layer) * options.layer_m + 0.002;
+        let (mut mine, mut below) = (Vec::new(), Vec::new());
+        for &i in &r.pixels {
+            let h = f64::from(heights.h[i as usize]);
+            if layer > 0 && h < floor {
+                below.push(i)
+            } else {
+                mine.push(i)
+            }
+        }
+        let top = mine
+            .iter()
+            .map(|&i| {
+                let h = f64::from(heights.h[i as usize]);
+                h >= face - TOP_BELOW_M && h <= face + TOP_ABOVE_M
+            })
+            .collect();
+        out.push(Region {
+            layer,
+            top,
+            pixels: mine,
+            ..r.clone()
+        });
+        if below.len() >= options.min_pixels {
+            let w = cloud.width as usize;
+            let set: std::collections::HashSet<u32> = below.iter().copied().collect();
+            for pixels in components(
+                w,
+                cloud.height as usize,
+                |i| set.contains(&(i as u32)),
+                |_, _| true,
+            ) {
+                if pixels.len() >= options.min_pixels {
+                    pending.push(Region {
+                        pixels,
+                        top: Vec::new(),
+                        ..r.clone()
+                    });
+                }
+            }
+        }
+    }
+    out
+}
