@@ -97,13 +97,8 @@ fn unknown_field(message: &str) -> Option<(String, Vec<String>)> {
 }
 
 fn unknown_field_message(key: &str, known: &[String]) -> String {
-    let closest = known
-        .iter()
-        .map(|k| (edit_distance(key, k), k))
-        .filter(|(d, k)| *d <= 2.max(k.len() / 3))
-        .min_by_key(|(d, _)| *d);
-    match closest {
-        Some((_, k)) => format!("unknown field {key:?} (did you mean {k:?}?)"),
+    match closest_known(key, known.iter().map(String::as_str)) {
+        Some(k) => format!("unknown field {key:?} (did you mean {k:?}?)"),
         None if known.is_empty() => format!("unknown field {key:?}"),
         None => format!(
             "unknown field {key:?} (known: {})",
@@ -114,6 +109,21 @@ fn unknown_field_message(key: &str, known: &[String]) -> String {
                 .join(", ")
         ),
     }
+}
+
+/// The known name closest to `word` by edit distance, when it is a near miss (at most 2 edits,
+/// or a third of the name's length for longer names); the first of equally close names. The
+/// "did you mean" of every unknown name a user writes (YAML keys, perception queries).
+pub(crate) fn closest_known<'a>(
+    word: &str,
+    known: impl IntoIterator<Item = &'a str>,
+) -> Option<&'a str> {
+    known
+        .into_iter()
+        .map(|k| (edit_distance(word, k), k))
+        .filter(|(d, k)| *d <= 2.max(k.len() / 3))
+        .min_by_key(|(d, _)| *d)
+        .map(|(_, k)| k)
 }
 
 /// Levenshtein distance between two short keys.
