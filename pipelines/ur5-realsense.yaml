@@ -94,6 +94,24 @@ perception:
   # 30 frames at 15 Hz, whose median has under a quarter of one frame's error (2 mm single
   # frame, under 1 mm fused), while a brick moved is seen in its new pose within 2 s.
   fusion_window_s: 2.0
+  # A detection joins a track of its colour and type within 25 mm of the track's last
+  # position: over ten times the 2 mm single-frame error, so a resting brick's noise never
+  # breaks its track, and under the 32 mm between the centres of two touching bricks (two
+  # stud pitches), so a still brick's detection is never taken by its neighbour's track. A
+  # brick held or carried is compared in the TCP frame: the arm's 0.5 m/s (33 mm a frame at
+  # 15 Hz) in free space does not count against the gate, only slip in the gripper does.
+  track_gate_m: 0.025
+  # A track unseen for 1 s ends: the forearm (about 0.1 m wide) crossing the camera's view of
+  # a brick at the real UR5's 0.25 m/s hides it for about 0.4 s, so a hidden brick keeps its
+  # track; a brick gone longer (taken away, knocked off) ends, and whatever stands there later
+  # is a new track.
+  track_timeout_s: 1.0
+  # A brick not flagged as held is carried when it moves with the TCP; that is judged once the
+  # TCP's motion would have moved a still brick 20 mm relative to the TCP: the two hypotheses
+  # (still, moving with the TCP) are then 20 mm apart, and picking the nearer one errs only
+  # when noise carries the brick half-way, 10 mm, 3.5 times the 2.8 mm error per axis of the
+  # difference of two observations with 2 mm each.
+  track_carry_motion_m: 0.02
 
 # Replay's thresholds: the reference benchmark's per-brick test and its matching cost.
 replay:

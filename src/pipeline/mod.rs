@@ -199,6 +199,14 @@ pub struct PerceptionSettings {
     pub box_size_tolerance_m: f64,
     /// Length (s) of the window over which a track's poses are fused.
     pub fusion_window_s: f64,
+    /// Largest distance (m) between a track's last position and a detection of the same colour
+    /// and type that still joins the track (base frame; TCP frame for a held or carried brick).
+    pub track_gate_m: f64,
+    /// A track not seen for longer than this (s) ends.
+    pub track_timeout_s: f64,
+    /// How far (m) the TCP's motion must have moved a still brick relative to the TCP before
+    /// the brick's own motion decides whether it moves with the TCP (carried) or stands still.
+    pub track_carry_motion_m: f64,
 }
 
 /// Replay's thresholds (issue 10): the reference benchmark's per-brick test and its matching
@@ -423,7 +431,7 @@ impl Pipeline {
     }
 
     /// The real-valued tolerances and thresholds, by dotted key.
-    fn positive_reals(&self) -> [(&'static str, f64); 15] {
+    fn positive_reals(&self) -> [(&'static str, f64); 18] {
         let (p, r) = (&self.perception, &self.replay);
         [
             ("perception.depth_min_m", p.depth_min_m),
@@ -433,6 +441,9 @@ impl Pipeline {
             ("perception.color_max_delta_e", p.color_max_delta_e),
             ("perception.box_size_tolerance_m", p.box_size_tolerance_m),
             ("perception.fusion_window_s", p.fusion_window_s),
+            ("perception.track_gate_m", p.track_gate_m),
+            ("perception.track_timeout_s", p.track_timeout_s),
+            ("perception.track_carry_motion_m", p.track_carry_motion_m),
             ("replay.placed_xy_m", r.placed_xy_m),
             ("replay.placed_dz_m", r.placed_dz_m),
             ("replay.placed_yaw_deg", r.placed_yaw_deg),
