@@ -290,9 +290,11 @@ impl Tracker {
         let assignment = assign(&costs, self.tracks.len());
         let mut ids = vec![None; detections.len()];
         for (&i, track) in tracked.iter().zip(assignment) {
-            let index = match track {
-                Some(t) => t,
-                None => self.start_track(&detections[i]),
+            let index = match (track, detections[i].base_pose) {
+                (Some(t), _) => t,
+                (None, Some(base)) => self.start_track(&detections[i], base, stamp_ns),
+                // Not reached: only detections with a base pose are in `tracked`.
+                (None, None) => continue,
             };
             ids[i] = Some(self.tracks[index].id);
             self.observe(index, &detections[i], stamp_ns, tcp.as_ref());
@@ -313,7 +315,7 @@ impl Tracker {
         self.tracks.len()
     }
 
-    /// Every pick so far, in the order they happened.
+    /// Every pick so far, in the order they happened (one per pick, so a few per recording).
     pub fn picks(&self) -> &[Pick] {
         &self.picks
     }
@@ -393,9 +395,8 @@ impl Tracker {
         best
     }
 
-    /// Start a track for `detection` (which has a base pose); its index in `self.tracks`.
-    fn start_track(&mut self, detection: &Detection) -> usize {
-        let base = detection.base_pose.unwrap_or(detection.camera_pose);
+    /// Start a track for `detection`, at `base`, seen at `stamp_ns`; its index in `self.tracks`.
+    fn start_track(&mut self, detection: &Detection, base: Isometry3<f64>, stamp_ns: i64) -> usize {
         let yaw_order = self
             .yaw_orders
             .get(&detection.brick_type)
@@ -413,7 +414,7 @@ impl Tracker {
             yaw_order,
             state,
             was_carried: false,
-            last_seen_ns: detection.stamp_ns,
+            last_seen_ns: stamp_ns,
             last_base: base,
             last_camera_rotation: detection.camera_pose.rotation,
             last_in_tcp_rotation: None,
