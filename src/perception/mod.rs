@@ -1,14 +1,24 @@
 //! Offline perception from recorded RGB-D (issue 9): what stands on the plates, found from depth
 //! first and named by colour second.
 //!
-//! This module owns the per-frame geometry stages. So far that is the first one, [`plane`]:
-//! depth pixels back-projected into the camera's optical frame ([`depth_points`]), the plate and
-//! table planes fitted to them by sequential RANSAC with a least-squares refinement
-//! ([`fit_planes`]), and the planes the bricks stand on ([`support_planes`]). Bricks are what
-//! stands above those planes; segmentation, colour, poses and tracking are the next stages.
+//! Per frame ([`frame`], behind the [`Detector`](frame::Detector) trait so that a learned
+//! detector can replace the classical one): depth pixels back-projected ([`segment::Cloud`]),
+//! the plate and table planes by RANSAC ([`plane`]), each pixel's height above the plane under
+//! it, brick pixels (high enough) named by palette colour ([`color`]), connected regions of one
+//! colour split into stacked bricks by height ([`segment`]), each region's footprint box fitted
+//! to the catalog's types ([`shape`]), a pose from its top face and box refined by
+//! point-to-plane ICP against the type's model ([`model`], [`icp`]), and its relation to the
+//! gripper. [`run`] does that over a recording's RGB-D pairs; [`debug`] draws overlays;
+//! [`evaluate`] scores it against synth's ground truth (the only reader of `/gt/*` here).
+//!
+//! Over time, [`track`] follows each brick's [`Detection`](detection::Detection)s across frames
+//! (resting, carried or placed) and fuses its poses over windows; [`query`] selects bricks by
+//! colour, type and region (`--query`); [`frozen`] keeps one observation of the pick area to
+//! answer later queries with the picked bricks left out (`--frozen`).
 //!
 //! It reads frames through [`crate::sync`] (pairs of decoded pixels, a [`PinholeCamera`] per
-//! frame) and its tolerances from [`crate::pipeline`] (`perception.*`); it does no file I/O.
+//! frame) and its tolerances from [`crate::pipeline`] (`perception.*`); the only file it
+//! writes is a debug overlay the caller asks for.
 //! Points and planes are in the camera's optical frame (x right, y down, z forward), metres.
 //!
 //! [`PinholeCamera`]: crate::model::camera::PinholeCamera
@@ -18,14 +28,20 @@ pub mod debug;
 pub mod detection;
 pub mod evaluate;
 pub mod frame;
+pub mod frozen;
 pub mod icp;
 pub mod model;
 pub mod plane;
+pub mod query;
 pub mod run;
 pub mod segment;
 pub mod shape;
+pub mod track;
 
+pub use frozen::{FrozenBrick, FrozenOptions, FrozenScene};
 pub use plane::{
     DepthRange, Plane, PlaneError, PlaneOptions, SupportPlane, depth_points, fit_planes,
     support_planes,
 };
+pub use query::{Query, QueryError, Region, TypeFilter};
+pub use track::{FusedPose, Pick, TrackOptions, TrackState, Tracker};
