@@ -38,6 +38,9 @@ pub enum Command {
     /// Write target specs: random ones in the character of a benchmark tier, or one large
     /// structure of a family.
     Structures(StructuresArgs),
+    /// Find every brick and its 6D pose in a recording's RGB-D frames, track them over time,
+    /// and write detections.parquet, poses.parquet and tracks.parquet.
+    Perceive(PerceiveArgs),
     /// Simulate an assembly run (plan, motion, faults, RGB-D rendering) and record it as MCAP
     /// with the ground truth on /gt/*; prints a summary read back through our reader.
     Synth(SynthArgs),
@@ -99,6 +102,18 @@ pub struct CameraArgs {
     /// Noise-free depth.
     #[arg(long)]
     pub no_depth_noise: bool,
+}
+
+/// A perturbation by name.
+fn perturbation(text: &str) -> Result<crate::perception::perturb::Perturbation, String> {
+    use crate::perception::perturb::Perturbation;
+    Perturbation::from_name(text).ok_or_else(|| {
+        let known: Vec<&str> = Perturbation::ALL.iter().map(|p| p.name()).collect();
+        format!(
+            "unknown perturbation {text:?} (known: {})",
+            known.join(", ")
+        )
+    })
 }
 
 /// The number `text` if `ok` holds for it, else a message naming it with `unit` and the
@@ -293,6 +308,52 @@ pub struct ExportArgs {
     /// Fail on a damaged chunk instead of skipping it with a warning.
     #[arg(long)]
     pub strict: bool,
+    #[command(flatten)]
+    pub quiet: QuietOpt,
+}
+
+#[derive(clap::Args)]
+pub struct PerceiveArgs {
+    /// The recording: an .mcap file, a ROS 2 bag directory or .db3 file, a ROS 1 .bag.
+    pub log: PathBuf,
+    /// Output folder (created if missing) for detections.parquet, poses.parquet, tracks.parquet.
+    #[arg(short, long, value_name = "DIR")]
+    pub output: PathBuf,
+    /// Pipeline file (topics, frames, tolerances); default: the shipped one of the robot the
+    /// recording's metadata names (pipelines/ur5-realsense.yaml or pipelines/panda-sim.yaml).
+    #[arg(long, value_name = "FILE")]
+    pub pipeline: Option<PathBuf>,
+    /// Override one pipeline key, e.g. `--set perception.plane_inlier_m=0.004` (repeatable).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub sets: Vec<String>,
+    /// Perceive every N-th RGB-D frame (1 to 1000000).
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..=1_000_000))]
+    pub every: u64,
+    /// First colour-image stamp perceived, integer nanoseconds since the Unix epoch (inclusive).
+    #[arg(long, value_name = "NS", allow_negative_numbers = true)]
+    pub start: Option<i64>,
+    /// Last colour-image stamp perceived, integer nanoseconds since the Unix epoch (inclusive).
+    #[arg(long, value_name = "NS", allow_negative_numbers = true)]
+    pub end: Option<i64>,
+    /// Keep only the detections a query selects: colour, type and region words, e.g.
+    /// "red 2x4 on pick_plate" (known colours and types of the catalog, not a learned model).
+    #[arg(long, value_name = "QUERY")]
+    pub query: Option<String>,
+    /// Answer --query from the first observation of the scene, leaving out bricks picked
+    /// since (the reference system's asynchronous schedule).
+    #[arg(long, requires = "query")]
+    pub frozen: bool,
+    /// Write a PNG overlay per perceived frame (outline, box, pose axes, label) to this folder.
+    #[arg(long, value_name = "DIR")]
+    pub debug_images: Option<PathBuf>,
+    /// Score perception against the recording's ground truth (/gt/bricks, synth recordings
+    /// only; perception itself never reads it) and print the figures as one JSON line.
+    #[arg(long)]
+    pub evaluate: bool,
+    /// With --evaluate: perturb each frame first (brightness+30, brightness-30, white-balance,
+    /// blur1, jpeg80, depth-noise-2x, depth-holes-5).
+    #[arg(long, value_name = "NAME", requires = "evaluate", value_parser = perturbation)]
+    pub perturb: Option<crate::perception::perturb::Perturbation>,
     #[command(flatten)]
     pub quiet: QuietOpt,
 }

@@ -86,6 +86,9 @@ fn is_bad_input(e: &(dyn Error + 'static)) -> bool {
             .is_some_and(SynthError::is_bad_input)
         || e.downcast_ref::<OutputError>()
             .is_some_and(OutputError::is_bad_input)
+        || e.downcast_ref::<crate::perception::command::PerceiveError>()
+            .is_some_and(crate::perception::command::PerceiveError::is_bad_input)
+        || e.is::<crate::perception::run::PerceptionError>()
 }
 
 fn is_infeasible(e: &(dyn Error + 'static)) -> bool {

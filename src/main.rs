@@ -8,7 +8,7 @@ use std::process::ExitCode;
 use anyhow::Context;
 use clap::Parser;
 use duplo_batch::cli::{
-    CampaignArgs, Cli, Command, ExportArgs, FamilyArg, Format, InspectArgs, PlanArgs,
+    CampaignArgs, Cli, Command, ExportArgs, FamilyArg, Format, InspectArgs, PerceiveArgs, PlanArgs,
     StructuresArgs, SynthArgs,
 };
 use duplo_batch::error::{EXIT_BAD_INPUT, InputError, exit_code, one_line, read_text};
@@ -74,6 +74,7 @@ fn run(cli: Cli) -> Result<ExitCode, Failure> {
         Command::Catalog(args) => cmd_catalog(&read_catalog(args.catalog.catalog.as_deref())?),
         Command::Inspect(args) => cmd_inspect(&args),
         Command::Export(args) => cmd_export(&args),
+        Command::Perceive(args) => cmd_perceive(&args),
         Command::Plan(args) => cmd_plan(&args),
         Command::Structures(args) => cmd_structures(&args),
         Command::Synth(args) => cmd_synth(&args),
@@ -105,6 +106,72 @@ fn cmd_inspect(args: &InspectArgs) -> Result<ExitCode, Failure> {
     } else {
         say!("{}", report.to_text());
     }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn cmd_perceive(args: &PerceiveArgs) -> Result<ExitCode, Failure> {
+    use duplo_batch::perception::command::{PerceiveJob, choose_pipeline, run_perceive};
+    use duplo_batch::perception::run::PerceiveOptions;
+    let recording = ingest::open(&args.log, &OpenOptions::default())?;
+    let (pipeline, name) = choose_pipeline(&recording, args.pipeline.as_deref(), &args.sets)?;
+    let job = PerceiveJob {
+        output: args.output.clone(),
+        frames: PerceiveOptions {
+            every: args.every,
+            start_ns: args.start,
+            end_ns: args.end,
+            perturb: args.perturb,
+            ..PerceiveOptions::default()
+        },
+        evaluate: args.evaluate,
+        query: args.query.clone(),
+        frozen: args.frozen,
+        debug_images: args.debug_images.clone(),
+    };
+    let bar = Bar::new(args.quiet.quiet, "frames");
+    let out = run_perceive(&recording, &pipeline, &name, &job, &bar)?;
+    let s = &out.summary;
+    if let Some(e) = &s.first_skip {
+        eprintln!(
+            "warning: {} frames skipped; the first: {}",
+            s.skipped,
+            one_line(e)
+        );
+    }
+    if s.without_base_pose > 0 {
+        eprintln!(
+            "warning: {} frames without the camera's pose in the base frame (no base poses, no tracks)",
+            s.without_base_pose
+        );
+    }
+    sayln!("pipeline {}", out.pipeline);
+    sayln!(
+        "{} of {} RGB-D frames perceived: {} detections ({} selected), {} regions set aside, {} track windows",
+        s.frames,
+        s.pairs,
+        s.detections,
+        out.selected,
+        s.rejected,
+        out.rows.tracks
+    );
+    for (color, brick_type, region, track) in &out.frozen_answer {
+        let track = track.map_or_else(String::new, |t| format!(" (track {t})"));
+        sayln!("frozen: {color} {brick_type} on {region}{track}");
+    }
+    if let Some(e) = &out.evaluation {
+        sayln!("evaluation {}", serde_json::to_string(e)?);
+    }
+    if out.debug_images > 0 {
+        sayln!("{} debug images", out.debug_images);
+    }
+    sayln!(
+        "run {}: detections.parquet ({} rows), poses.parquet ({}), tracks.parquet ({}) -> {}",
+        out.run_id,
+        out.rows.detections,
+        out.rows.poses,
+        out.rows.tracks,
+        args.output.display()
+    );
     Ok(ExitCode::SUCCESS)
 }
 

@@ -2,13 +2,15 @@
 //!
 //! A camera's pixel is the brick's colour times the light that reaches it: shading (a face
 //! turned from the light is darker), exposure and the light's colour (white balance) all scale
-//! it. So a pixel is compared with a palette colour after the best brightness scale between
-//! them: in linear RGB, the scale `s` that maps the pixel nearest to the palette colour
-//! (least squares), limited to [`MIN_SCALE`]..[`MAX_SCALE`] so that white and black (which
-//! differ only in brightness) stay apart. The difference is then CIE76 ΔE*ab in CIELAB (D65)
-//! between the scaled pixel and the palette colour. A white-balance shift of ±10 % per channel
-//! moves a palette colour by under 10 ΔE; the closest pair of the catalog's palette (yellow
-//! and orange) is 38 apart.
+//! it, and a bright face clips at the sensor's full scale. So a pixel is compared with what each
+//! palette colour would look like under the brightness that fits it best: in linear RGB, the
+//! scale `s` that brings the palette colour nearest to the pixel (least squares over the
+//! channels that are not clipped, limited to [`MIN_SCALE`]..[`MAX_SCALE`] so that white and
+//! black, which differ only in brightness, stay apart), the scaled colour clipped at full scale
+//! as the camera would (an over-exposed yellow reads (255, 255, 30), not a brighter yellow).
+//! The difference is CIE76 ΔE*ab in CIELAB (D65) between the pixel and that prediction. A
+//! white-balance shift of ±10 % per channel moves a palette colour by under 10 ΔE; the closest
+//! pair of the catalog's palette (yellow and orange) is 38 apart.
 //!
 //! Per-pixel naming goes through a lookup table on sRGB quantised to 5 bits per channel
 //! (32 768 cells, built once per palette), so a frame costs one table read per pixel.
@@ -86,7 +88,7 @@ impl Palette {
     pub fn nearest(&self, linear: [f64; 3]) -> (ColorClass, f64) {
         let mut best = (NO_COLOR, f64::INFINITY);
         for (k, p) in self.linear.iter().enumerate() {
-            let e = delta_e(linear_to_lab(scaled_towards(linear, *p)), self.lab[k]);
+            let e = delta_e(lab_of(linear), linear_to_lab(scaled_towards(linear, *p)));
             if e < best.1 {
                 best = (k as ColorClass, e);
             }
@@ -99,7 +101,9 @@ impl Palette {
     pub fn delta_e_to(&self, linear: [f64; 3], class: ColorClass) -> f64 {
         let k = usize::from(class);
         match (self.linear.get(k), self.lab.get(k)) {
-            (Some(p), Some(lab)) => delta_e(linear_to_lab(scaled_towards(linear, *p)), *lab),
+            (Some(p), Some(_)) => {
+                delta_e(lab_of(linear), linear_to_lab(scaled_towards(linear, *p)))
+            }
             _ => f64::INFINITY,
         }
     }
@@ -132,15 +136,31 @@ impl Palette {
     }
 }
 
-/// `c` times the brightness scale (within the limits) that brings it nearest to `target`.
+/// A linear channel at or above this counts as clipped (sRGB 247 and up: the top cell of the
+/// 5-bit lookup table, 248-255, and JPEG ringing near full scale).
+const CLIPPED: f64 = 0.93;
+
+/// What palette colour `target` looks like at the brightness that fits pixel `c` best (see the
+/// module doc): `s · target` clipped at 1, `s` fitted on `c`'s unclipped channels.
 fn scaled_towards(c: [f64; 3], target: [f64; 3]) -> [f64; 3] {
-    let cc = c[0] * c[0] + c[1] * c[1] + c[2] * c[2];
-    if cc <= 0.0 {
-        return c;
+    let unclipped: Vec<usize> = (0..3).filter(|&k| c[k] < CLIPPED).collect();
+    let channels: Vec<usize> = if unclipped.is_empty() {
+        vec![0, 1, 2]
+    } else {
+        unclipped
+    };
+    let tt: f64 = channels.iter().map(|&k| target[k] * target[k]).sum();
+    if tt <= 0.0 {
+        return target;
     }
-    let ct = c[0] * target[0] + c[1] * target[1] + c[2] * target[2];
-    let s = (ct / cc).clamp(MIN_SCALE, MAX_SCALE);
-    [c[0] * s, c[1] * s, c[2] * s]
+    let ct: f64 = channels.iter().map(|&k| c[k] * target[k]).sum();
+    let s = (ct / tt).clamp(1.0 / MAX_SCALE, 1.0 / MIN_SCALE);
+    target.map(|t| (t * s).min(1.0))
+}
+
+/// CIELAB of a linear colour.
+fn lab_of(c: [f64; 3]) -> [f64; 3] {
+    linear_to_lab(c)
 }
 
 /// One 8-bit sRGB channel to linear light (IEC 61966-2-1).
@@ -220,6 +240,9 @@ mod tests {
         assert_eq!(name(&p, [200, 30, 35]), Some("red"));
         assert_eq!(name(&p, [20, 80, 190]), Some("blue"));
         assert_eq!(name(&p, [240, 120, 20]), Some("orange"));
+        // Over-exposed: a yellow and an orange face with the red channel clipped.
+        assert_eq!(name(&p, [255, 255, 26]), Some("yellow"));
+        assert_eq!(name(&p, [255, 156, 26]), Some("orange"));
         // Wood is no palette colour.
         assert_eq!(name(&p, [175, 145, 105]), None);
     }

@@ -85,7 +85,45 @@ pub struct Evaluation {
     pub phantoms: HashMap<(String, String), u64>,
 }
 
+/// The figures of an [`Evaluation`], as `perceive --evaluate` prints them.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct EvaluationSummary {
+    pub frames: u64,
+    pub detections: u64,
+    pub precision: f64,
+    pub recall: f64,
+    pub true_visible: u64,
+    pub median_translation_mm: f64,
+    pub median_rotation_deg: f64,
+    pub adds_recall: f64,
+    pub tilted: u64,
+    pub tilt_recall: f64,
+    pub gapped: u64,
+    pub gap_recall: f64,
+    pub phantoms: u64,
+}
+
 impl Evaluation {
+    /// The figures.
+    pub fn summary(&self) -> EvaluationSummary {
+        let (t, r) = self.median_errors();
+        EvaluationSummary {
+            frames: self.frames,
+            detections: self.detections,
+            precision: self.precision(),
+            recall: self.recall(),
+            true_visible: self.true_visible,
+            median_translation_mm: t * 1e3,
+            median_rotation_deg: r,
+            adds_recall: self.adds_recall(),
+            tilted: self.tilted,
+            tilt_recall: self.tilt_recall(),
+            gapped: self.gapped,
+            gap_recall: self.gap_recall(),
+            phantoms: self.phantoms.values().sum(),
+        }
+    }
+
     pub fn precision(&self) -> f64 {
         ratio(self.matched_detections, self.detections)
     }
@@ -329,26 +367,32 @@ fn distance(a: &Isometry3<f64>, b: &Isometry3<f64>) -> f64 {
     (a.translation.vector - b.translation.vector).norm()
 }
 
-/// ADD-S (BOP's `adi`): the mean over model points at `estimate` of the distance to the nearest
-/// model point at `truth`, on every 4th model point.
+/// ADD-S as BOP's `pose_error.adi` computes it: the mean over the model points at `truth` of
+/// the distance to the nearest model point at `estimate`, on every 4th model point (the points
+/// [`adds_points`] gives).
 pub fn adds(model: &BrickModel, estimate: &Isometry3<f64>, truth: &Isometry3<f64>) -> f64 {
-    let pts: Vec<Vector3<f64>> = model.points.iter().step_by(4).copied().collect();
+    let pts = adds_points(model);
     let at = |pose: &Isometry3<f64>| -> Vec<Vector3<f64>> {
         pts.iter()
             .map(|p| (pose * Point3::from(*p)).coords)
             .collect()
     };
     let (e, t) = (at(estimate), at(truth));
-    let sum: f64 = e
+    let sum: f64 = t
         .iter()
-        .map(|p| {
-            t.iter()
-                .map(|q| (p - q).norm_squared())
+        .map(|q| {
+            e.iter()
+                .map(|p| (p - q).norm_squared())
                 .fold(f64::INFINITY, f64::min)
                 .sqrt()
         })
         .sum();
-    sum / e.len().max(1) as f64
+    sum / t.len().max(1) as f64
+}
+
+/// The model points ADD-S is computed on.
+pub fn adds_points(model: &BrickModel) -> Vec<Vector3<f64>> {
+    model.points.iter().step_by(4).copied().collect()
 }
 
 /// Largest distance between two model points (m).
@@ -381,6 +425,34 @@ pub enum EvaluateError {
     },
 }
 
+impl Evaluator<'static> {
+    /// The evaluator of a recording: its `/gt/bricks`, and the assembly plate's top from the
+    /// plates `perceive` found on TF.
+    pub fn for_recording(
+        rec: &crate::ingest::Recording,
+        pipeline: &crate::pipeline::Pipeline,
+        plates: &[(String, Isometry3<f64>)],
+    ) -> Result<Evaluator<'static>, EvaluateError> {
+        use crate::model::names::topics;
+        let truth: Vec<BrickStateArray> =
+            crate::sync::typed_series::<BrickStateArray>(rec, topics::GT_BRICKS)?
+                .into_iter()
+                .map(|(_, m)| m)
+                .collect();
+        if truth.is_empty() {
+            return Err(EvaluateError::NoTruth {
+                path: rec.path().to_path_buf(),
+                topic: topics::GT_BRICKS.into(),
+            });
+        }
+        let plate_top = plates
+            .iter()
+            .find(|(n, _)| *n == pipeline.frames.assembly_plate)
+            .map_or(0.0, |(_, p)| p.translation.vector.z);
+        Ok(Evaluator::new(Catalog::embedded(), truth, plate_top))
+    }
+}
+
 /// Perceives `rec` with `detector` and scores every frame against its `/gt/bricks`.
 pub fn evaluate_recording(
     rec: &crate::ingest::Recording,
@@ -388,25 +460,8 @@ pub fn evaluate_recording(
     detector: &dyn super::frame::Detector,
     options: &super::run::PerceiveOptions,
 ) -> Result<Evaluation, EvaluateError> {
-    use crate::model::names::topics;
-    let truth: Vec<BrickStateArray> =
-        crate::sync::typed_series::<BrickStateArray>(rec, topics::GT_BRICKS)?
-            .into_iter()
-            .map(|(_, m)| m)
-            .collect();
-    if truth.is_empty() {
-        return Err(EvaluateError::NoTruth {
-            path: rec.path().to_path_buf(),
-            topic: topics::GT_BRICKS.into(),
-        });
-    }
     let ctx = super::run::Context::new(rec, pipeline)?;
-    let plate_top = ctx
-        .plates()
-        .iter()
-        .find(|(n, _)| *n == pipeline.frames.assembly_plate)
-        .map_or(0.0, |(_, p)| p.translation.vector.z);
-    let mut evaluator = Evaluator::new(Catalog::embedded(), truth, plate_top);
+    let mut evaluator = Evaluator::for_recording(rec, pipeline, ctx.plates())?;
     let range = super::plane::DepthRange {
         min_m: pipeline.perception.depth_min_m,
         max_m: pipeline.perception.depth_max_m,

@@ -29,6 +29,9 @@ pub const HELD_RADIUS_M: f64 = 0.03;
 pub const GRIPPER_RADIUS_M: f64 = 0.07;
 /// Farthest (m) a brick may be from a plate frame's origin and still be on that plate.
 pub const REGION_RADIUS_M: f64 = 0.3;
+/// Lowest top a brick region may have above its support, in layers (a brick is one layer
+/// tall; a tilted one's low edge and depth noise take some of it).
+pub const MIN_TOP_LAYERS: f64 = 0.75;
 /// Highest a support plane may stand above or below the largest, in brick layers.
 pub const SUPPORT_MAX_LAYERS: f64 = 0.8;
 /// Share of a region's outline with something nearer (or the image border)
@@ -65,6 +68,9 @@ pub enum Rejection {
     ColorNotInType,
     /// ICP left too few points on the model.
     PoorFit,
+    /// Its top stands lower than a brick's (the side of a plate, a cable): no brick is under
+    /// [`MIN_TOP_LAYERS`] of a layer tall.
+    TooLow,
     /// Something in front of it (the gripper, another brick) or the image border cuts its
     /// outline, and a larger type would fit what is hidden: its type is not known from this
     /// frame.
@@ -263,6 +269,16 @@ impl GeometricDetector {
             .collect();
         if top.len() < 8 {
             return Err(Rejection::NoTopFace);
+        }
+        let mut hs: Vec<f32> = region
+            .pixels
+            .iter()
+            .map(|&i| heights.h[i as usize])
+            .collect();
+        hs.sort_by(f32::total_cmp);
+        let h95 = f64::from(hs[(hs.len() * 95 / 100).min(hs.len() - 1)]);
+        if h95 < MIN_TOP_LAYERS * self.layer_m {
+            return Err(Rejection::TooLow);
         }
         let normal = fit_normal(&top, &heights.up);
         let (e1, e2) = plane_basis(&normal);

@@ -24,6 +24,7 @@
 //! [`PinholeCamera`]: crate::model::camera::PinholeCamera
 
 pub mod color;
+pub mod command;
 pub mod debug;
 pub mod detection;
 pub mod evaluate;
@@ -31,11 +32,13 @@ pub mod frame;
 pub mod frozen;
 pub mod icp;
 pub mod model;
+pub mod perturb;
 pub mod plane;
 pub mod query;
 pub mod run;
 pub mod segment;
 pub mod shape;
+pub mod tables;
 pub mod track;
 
 pub use frozen::{FrozenBrick, FrozenOptions, FrozenScene};

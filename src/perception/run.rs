@@ -30,6 +30,8 @@ pub struct PerceiveOptions {
     pub end_ns: Option<i64>,
     /// Frames decoded and detected together (a batch's pixels are held at once).
     pub batch: usize,
+    /// A perturbation applied to each frame before detection (evaluation only).
+    pub perturb: Option<super::perturb::Perturbation>,
 }
 
 impl Default for PerceiveOptions {
@@ -39,6 +41,7 @@ impl Default for PerceiveOptions {
             start_ns: None,
             end_ns: None,
             batch: 16,
+            perturb: None,
         }
     }
 }
@@ -252,7 +255,16 @@ pub fn perceive<E: From<PerceptionError> + From<SyncError>>(
         let results: Vec<Result<PerceivedFrame, PerceptionError>> = batch
             .par_iter()
             .zip(cameras)
-            .map(|((i, pair, px), camera)| shared.detect_one(detector, *i, pair, px, camera?))
+            .map(|((i, pair, px), camera)| {
+                let perturbed = options.perturb.map(|p| p.apply(px, *i));
+                shared.detect_one(
+                    detector,
+                    *i,
+                    pair,
+                    perturbed.as_ref().unwrap_or(px),
+                    camera?,
+                )
+            })
             .collect();
         for ((_, _, px), result) in batch.iter().zip(results) {
             match result {

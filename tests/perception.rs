@@ -1,0 +1,282 @@
+//! `duplo-batch perceive` end to end on the fixture recordings: the three tables against their
+//! schema files (read back by pyarrow), exact messages for bad input, and accuracy against the
+//! recordings' ground truth. ADD-S is checked against the BOP toolkit's own `pose_error.adi`.
+
+mod common;
+
+use std::collections::BTreeMap;
+
+use common::{peer_json, run, stderr, stdout};
+use duplo_batch::ingest::{self, OpenOptions};
+use duplo_batch::model::catalog::Catalog;
+use duplo_batch::model::pose::rot_z;
+use duplo_batch::perception::evaluate::{adds, adds_points, evaluate_recording};
+use duplo_batch::perception::frame::GeometricDetector;
+use duplo_batch::perception::model::BrickModel;
+use duplo_batch::perception::run::PerceiveOptions;
+use duplo_batch::pipeline::Pipeline;
+use nalgebra::{Isometry3, Translation3, UnitQuaternion};
+use serde_json::Value;
+
+fn fixture(name: &str) -> String {
+    format!(
+        "{}/datasets/fixtures/{name}.mcap",
+        env!("CARGO_MANIFEST_DIR")
+    )
+}
+
+#[test]
+fn perceive_writes_the_three_tables_as_their_schema_files_say_with_the_run_id_on_every_row() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("p");
+    let dbg = dir.path().join("dbg");
+    let o = run(&[
+        "perceive",
+        &fixture("tier3-panda-offcenter-offset"),
+        "-o",
+        out.to_str().unwrap(),
+        "--every",
+        "4",
+        "--debug-images",
+        dbg.to_str().unwrap(),
+        "--quiet",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = stdout(&o);
+    assert!(
+        text.contains("pipeline pipelines/panda-sim.yaml (embedded)"),
+        "{text}"
+    );
+    assert!(text.contains("61 of 242 RGB-D frames perceived"), "{text}");
+    let run_id = text
+        .lines()
+        .find_map(|l| l.strip_prefix("run "))
+        .and_then(|l| l.split(':').next())
+        .unwrap()
+        .to_string();
+    let tables: BTreeMap<String, Value> = peer_json(
+        "pyarrow",
+        "peers/perception_tables.py",
+        &[out.to_str().unwrap()],
+    );
+    for (name, schema_text) in duplo_batch::perception::tables::SCHEMA_FILES {
+        let schema: Value = serde_json::from_str(schema_text).unwrap();
+        let t = &tables[name];
+        let got: Vec<(String, bool)> = t["columns"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|c| (c[0].as_str().unwrap().to_string(), c[2].as_bool().unwrap()))
+            .collect();
+        let want: Vec<(String, bool)> = schema["columns"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|c| {
+                (
+                    c["name"].as_str().unwrap().to_string(),
+                    c["nullable"].as_bool().unwrap(),
+                )
+            })
+            .collect();
+        assert_eq!(got, want, "{name}");
+        assert_eq!(t["run_ids"], serde_json::json!([run_id]), "{name}");
+        assert_eq!(
+            t["meta"]["duplo.schema_version"], schema["schema_version"],
+            "{name}"
+        );
+        assert!(t["rows"].as_u64().unwrap() > 0, "{name}");
+    }
+    let time = &tables["poses"]["columns"][1];
+    assert_eq!(time[1], "timestamp[ns, tz=UTC]");
+    assert_eq!(tables["detections"]["accepted"], tables["poses"]["rows"]);
+    assert!(tables["poses"]["max_quat_norm_error"].as_f64().unwrap() < 1e-9);
+    let images = std::fs::read_dir(&dbg).unwrap().count();
+    assert_eq!(images, 61);
+    assert!(!out.join("poses.parquet.tmp").exists());
+}
+
+#[test]
+fn a_query_keeps_only_its_bricks_and_frozen_answers_from_the_first_observation() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("q");
+    let o = run(&[
+        "perceive",
+        &fixture("tier1-ur5-clean"),
+        "-o",
+        out.to_str().unwrap(),
+        "--query",
+        "yellow 2x2",
+        "--frozen",
+        "--quiet",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = stdout(&o);
+    assert_eq!(text.matches("frozen: ").count(), 1, "{text}");
+    assert!(text.contains("frozen: yellow brick_2x2 on "), "{text}");
+    let tables: BTreeMap<String, Value> = peer_json(
+        "pyarrow",
+        "peers/perception_tables.py",
+        &[out.to_str().unwrap()],
+    );
+    assert_eq!(
+        tables["detections"]["verdicts"],
+        serde_json::json!(["accepted"])
+    );
+}
+
+#[test]
+fn bad_input_is_one_line_naming_what_is_wrong() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("x");
+    let o = run(&[
+        "perceive",
+        &fixture("tier1-ur5-clean"),
+        "-o",
+        out.to_str().unwrap(),
+        "--query",
+        "rde 2x4",
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    let err = stderr(&o);
+    assert_eq!(err.lines().count(), 1, "{err}");
+    assert!(
+        err.contains("\"rde\"") && err.contains("did you mean \"red\""),
+        "{err}"
+    );
+    let o = run(&[
+        "perceive",
+        &fixture("tier1-ur5-clean"),
+        "-o",
+        out.to_str().unwrap(),
+        "--evaluate",
+        "--perturb",
+        "fog",
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        stderr(&o).contains("unknown perturbation \"fog\" (known: brightness+30,"),
+        "{}",
+        stderr(&o)
+    );
+    let o = run(&[
+        "perceive",
+        &fixture("tier1-ur5-clean"),
+        "-o",
+        out.to_str().unwrap(),
+        "--set",
+        "topics.color=/nope",
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    let err = stderr(&o);
+    assert!(
+        err.contains("tier1-ur5-clean.mcap") && err.contains("/nope"),
+        "{err}"
+    );
+    assert_eq!(err.lines().count(), 1, "{err}");
+}
+
+#[test]
+fn add_s_is_the_bop_toolkits_adi() {
+    let cat = Catalog::embedded();
+    let model = BrickModel::new(cat.get("brick_4x2").unwrap(), cat.stud_pitch_m);
+    let truth = Isometry3::from_parts(
+        Translation3::new(0.01, -0.02, 0.6),
+        UnitQuaternion::from_euler_angles(2.8, 0.2, 0.4),
+    );
+    let estimates = [
+        Isometry3::translation(0.002, 0.0, 0.0) * truth,
+        truth * Isometry3::from_parts(Translation3::identity(), rot_z(std::f64::consts::PI)),
+        truth
+            * Isometry3::from_parts(
+                Translation3::new(0.0, 0.001, 0.0),
+                UnitQuaternion::from_euler_angles(0.05, 0.0, 0.1),
+            ),
+    ];
+    let pts: Vec<[f64; 3]> = adds_points(&model)
+        .iter()
+        .map(|p| [p.x * 1e3, p.y * 1e3, p.z * 1e3])
+        .collect();
+    let rt = |p: &Isometry3<f64>| {
+        let r = p.rotation.to_rotation_matrix();
+        let m = r.matrix();
+        let rows: Vec<Vec<f64>> = (0..3)
+            .map(|i| (0..3).map(|j| m[(i, j)]).collect())
+            .collect();
+        (
+            rows,
+            p.translation
+                .vector
+                .iter()
+                .map(|v| v * 1e3)
+                .collect::<Vec<f64>>(),
+        )
+    };
+    let (rg, tg) = rt(&truth);
+    let cases: Vec<Value> = estimates
+        .iter()
+        .map(|e| {
+            let (re, te) = rt(e);
+            serde_json::json!({"points": pts, "R_est": re, "t_est": te, "R_gt": rg, "t_gt": tg})
+        })
+        .collect();
+    let input = serde_json::to_string(&cases).unwrap();
+    let py = common::python("numpy, scipy");
+    let mut child = std::process::Command::new(py)
+        .arg(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/tests/peers/bop_adi.py"
+        ))
+        .stdin(std::process::Stdio::piped())
+        .stdout(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    use std::io::Write;
+    child
+        .stdin
+        .take()
+        .unwrap()
+        .write_all(input.as_bytes())
+        .unwrap();
+    let out = child.wait_with_output().unwrap();
+    assert!(out.status.success());
+    let theirs: Vec<f64> = serde_json::from_slice(&out.stdout).unwrap();
+    for (e, t) in estimates.iter().zip(&theirs) {
+        let ours = adds(&model, e, &truth) * 1e3;
+        assert!((ours - t).abs() < 1e-6, "ours {ours} mm, BOP {t} mm");
+    }
+    // A half turn of a 2-fold symmetric brick is almost no error to ADD-S: what is left is the
+    // spacing of the points it is computed on, far under 10 % of the 75 mm diameter.
+    assert!(theirs[1] < 1.5 && theirs[0] > 1.9, "{theirs:?}");
+}
+
+/// What perception reaches on the fixtures today (320x240, 5 Hz): the floors below are the
+/// figures measured when this test was written, so a change that loses accuracy fails; the
+/// issue's own targets (0.98, 1 mm fused) are reported in reports/perception.md.
+#[test]
+fn perception_on_the_fixtures_holds_its_measured_accuracy() {
+    for (name, pipe, precision, recall) in [
+        ("tier1-ur5-clean", "ur5-realsense", 0.85, 0.95),
+        ("tier2-panda-missed-grasp", "panda-sim", 0.83, 0.87),
+        ("tier3-ur5-tilt-insertion", "ur5-realsense", 0.94, 0.76),
+        ("tier3-panda-offcenter-offset", "panda-sim", 0.94, 0.92),
+    ] {
+        let rec = ingest::open(fixture(name), &OpenOptions::default()).unwrap();
+        let pipeline = Pipeline::embedded(pipe).unwrap();
+        let det = GeometricDetector::new(Catalog::embedded(), &pipeline.perception);
+        let e = evaluate_recording(&rec, &pipeline, &det, &PerceiveOptions::default()).unwrap();
+        let (t, r) = e.median_errors();
+        assert!(
+            e.precision() >= precision,
+            "{name}: precision {}",
+            e.precision()
+        );
+        assert!(e.recall() >= recall, "{name}: recall {}", e.recall());
+        assert!(t <= 0.002 && r <= 2.0, "{name}: median {t} m {r} deg");
+        assert!(
+            e.adds_recall() >= 0.98,
+            "{name}: ADD-S recall {}",
+            e.adds_recall()
+        );
+    }
+}
