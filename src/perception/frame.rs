@@ -142,14 +142,17 @@ impl GeometricDetector {
         }
     }
 
-    fn depth_range(&self) -> DepthRange {
+    /// The depth range of [`Cloud::from_depth`] (public for the stage timings of
+    /// `benches/perception_frame.rs`, like the two below).
+    pub fn depth_range(&self) -> DepthRange {
         DepthRange {
             min_m: self.settings.depth_min_m,
             max_m: self.settings.depth_max_m,
         }
     }
 
-    fn plane_options(&self) -> PlaneOptions {
+    /// The RANSAC options of the support planes.
+    pub fn plane_options(&self) -> PlaneOptions {
         PlaneOptions {
             inlier_m: self.settings.plane_inlier_m,
             iterations: self.settings.plane_ransac_iterations,
@@ -159,7 +162,8 @@ impl GeometricDetector {
         }
     }
 
-    fn segment_options(&self, camera: &PinholeCamera) -> SegmentOptions {
+    /// The region options at `camera`'s resolution.
+    pub fn segment_options(&self, camera: &PinholeCamera) -> SegmentOptions {
         // The smallest type's top at 1 m covers this many pixels; a third of it at the
         // farthest depth is the smallest region kept.
         let smallest = self
@@ -182,6 +186,46 @@ impl GeometricDetector {
 
 impl Detector for GeometricDetector {
     fn detect(&self, frame: &FrameInput<'_>) -> Result<FrameDetections, FrameError> {
+        self.detect_traced(frame, None)
+    }
+}
+
+/// What ICP was given and gave for one detection (see
+/// [`GeometricDetector::detect_with_icp_cases`]), for comparing it with another registration.
+#[derive(Debug, Clone)]
+pub struct IcpCase {
+    /// Index of the type's model in [`GeometricDetector::models`].
+    pub model: usize,
+    /// The region's points ICP registered (camera frame, m).
+    pub scene: Vec<Vector3<f64>>,
+    /// The pose from the top face and the box that ICP started from (camera from model).
+    pub start: Isometry3<f64>,
+    /// [`register`]'s result from `start`, before the yaw fold.
+    pub pose: Isometry3<f64>,
+}
+
+impl GeometricDetector {
+    /// The models of the catalog's canonical types, as ICP uses them.
+    pub fn models(&self) -> &[BrickModel] {
+        &self.models
+    }
+
+    /// [`Detector::detect`], with each detection's [`IcpCase`] (one per detection, in order):
+    /// for a side-by-side comparison with another ICP (`benches/perception_open3d.sh`).
+    pub fn detect_with_icp_cases(
+        &self,
+        frame: &FrameInput<'_>,
+    ) -> Result<(FrameDetections, Vec<IcpCase>), FrameError> {
+        let mut cases = Vec::new();
+        let found = self.detect_traced(frame, Some(&mut cases))?;
+        Ok((found, cases))
+    }
+
+    fn detect_traced(
+        &self,
+        frame: &FrameInput<'_>,
+        mut trace: Option<&mut Vec<IcpCase>>,
+    ) -> Result<FrameDetections, FrameError> {
         let cam = frame.camera;
         let cloud = Cloud::from_depth(frame.depth, cam, self.depth_range()).ok_or_else(|| {
             let (width, height) = frame.depth.dimensions();
@@ -228,7 +272,7 @@ impl Detector for GeometricDetector {
             .flat_map(|r| split_layers(r, &cloud, &heights, &options, STUD_HEIGHT_M))
             .collect();
         for region in &regions {
-            match self.instance(frame, &cloud, &heights, region) {
+            match self.instance(frame, &cloud, &heights, region, trace.as_deref_mut()) {
                 Ok(mut d) => {
                     d.index = out.detections.len() as u32;
                     out.detections.push(d);
@@ -248,6 +292,7 @@ impl GeometricDetector {
         cloud: &Cloud,
         heights: &Heights,
         region: &Region,
+        trace: Option<&mut Vec<IcpCase>>,
     ) -> Result<Detection, Rejection> {
         let pts: Vec<Vector3<f64>> = region
             .pixels
@@ -306,19 +351,17 @@ impl GeometricDetector {
         let start = initial_pose(&top, &normal, &e1, &e2, &obb, model);
         let step = pts.len().div_ceil(MAX_ICP_POINTS).max(1);
         let scene: Vec<Vector3<f64>> = pts.iter().step_by(step).copied().collect();
-        let coarse = refine(
-            model,
-            &scene,
-            start,
-            &IcpOptions {
-                inlier_m: 0.008,
-                max_iterations: 10,
-            },
-        )
-        .0;
-        let (pose, quality) = refine(model, &scene, coarse, &IcpOptions::default());
+        let (pose, quality) = register(model, &scene, start);
         if quality.inlier_fraction < 0.5 {
             return Err(Rejection::PoorFit);
+        }
+        if let Some(cases) = trace {
+            cases.push(IcpCase {
+                model: ti,
+                scene,
+                start,
+                pose,
+            });
         }
         let order = yaw_symmetry_order(model.studs);
         let camera_pose = fold_yaw(&pose, frame.base_from_camera.as_ref(), order);
@@ -416,6 +459,26 @@ fn rgb_at(color: &Pixels, i: usize) -> Option<[u8; 3]> {
             .map(|s| [s[0], s[1], s[2]]),
         _ => None,
     }
+}
+
+/// The detector's ICP: [`refine`] from `start` with 8 mm inliers (at most 10 iterations),
+/// then from there with the defaults (4 mm, 20).
+pub fn register(
+    model: &BrickModel,
+    scene: &[Vector3<f64>],
+    start: Isometry3<f64>,
+) -> (Isometry3<f64>, FitQuality) {
+    let coarse = refine(
+        model,
+        scene,
+        start,
+        &IcpOptions {
+            inlier_m: 0.008,
+            max_iterations: 10,
+        },
+    )
+    .0;
+    refine(model, scene, coarse, &IcpOptions::default())
 }
 
 /// Unit normal of the least-squares plane of `points`, turned to `up`'s side.

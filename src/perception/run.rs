@@ -46,7 +46,7 @@ impl Default for PerceiveOptions {
 impl PerceiveOptions {
     fn keeps(&self, index: usize, pair: &RgbdPair) -> bool {
         let t = pair.color.stamp_ns;
-        index as u64 % self.every.max(1) == 0
+        (index as u64).is_multiple_of(self.every.max(1))
             && self.start_ns.is_none_or(|s| t >= s)
             && self.end_ns.is_none_or(|e| t <= e)
     }
