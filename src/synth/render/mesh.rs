@@ -5,8 +5,10 @@
 //! flange as smooth cylinders and capsules ([`LINK_SIDES`] facets, [`CAPSULE_BANDS`] bands on
 //! each hemisphere) whose vertices carry the true surface normal, so that the rasteriser
 //! shades them per pixel; the gripper's fingers, palm and flange after
-//! [`crate::robot::GripperModel::dims`]. Each triangle has its outward face normal and material
-//! and is already in `camera_color_optical_frame` (f32, which is ample at workspace scale). It
+//! [`crate::robot::GripperModel::dims`]. Each triangle has its outward face normal, material and
+//! instance id (k for the k-th brick of the frame, 1-based, in the order of `/gt/bricks`; 0 for
+//! the table, plates, arm and gripper) and is already in `camera_color_optical_frame` (f32,
+//! which is ample at workspace scale). It
 //! also owns the checks that a scene is drawable (finite poses, sane sizes, the arm's joint
 //! values) before anything is allocated for it.
 
@@ -32,6 +34,8 @@ pub const TABLE_THICKNESS_M: f64 = 0.04;
 pub const MAX_PLATE_STUDS: u32 = 128;
 /// Most studs along one side of a brick.
 pub const MAX_BRICK_STUDS: u32 = 32;
+/// Most bricks in a frame: one instance id (u16, 0 for none) each.
+pub const MAX_BRICKS: usize = u16::MAX as usize;
 /// Largest length the renderer accepts for a table extent, pitch or brick height (m).
 pub const MAX_LENGTH_M: f64 = 100.0;
 /// Slack on a gripper opening beyond the model's stroke (m).
@@ -62,20 +66,28 @@ impl Material {
 }
 
 /// One triangle in the optical frame with its outward unit face normal (what back-face
-/// culling tests) and, on a curved surface, the unit surface normals at its vertices (what
-/// smooth shading interpolates; `None` on a flat face, shaded by the face normal).
+/// culling tests), on a curved surface the unit surface normals at its vertices (what smooth
+/// shading interpolates; `None` on a flat face, shaded by the face normal), and the instance it
+/// belongs to.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Triangle {
     pub p: [Vector3<f32>; 3],
     pub normal: Vector3<f32>,
     pub vertex_normals: Option<[Vector3<f32>; 3]>,
     pub material: Material,
+    /// k for the k-th brick of the frame (1-based), [`NO_INSTANCE`] for everything else.
+    pub instance: u16,
 }
 
-/// Collects triangles, transforming from a local frame into the optical frame.
+/// The instance id of what is not a brick (table, plates, arm, gripper) and of empty pixels.
+pub const NO_INSTANCE: u16 = 0;
+
+/// Collects triangles, transforming from a local frame into the optical frame; every triangle
+/// pushed gets the sink's current `instance`.
 pub struct MeshSink<'a> {
     pub out: &'a mut Vec<Triangle>,
     pub optical_from_base: Isometry3<f64>,
+    pub instance: u16,
 }
 
 impl MeshSink<'_> {
@@ -161,6 +173,7 @@ impl MeshSink<'_> {
             normal,
             vertex_normals: None,
             material,
+            instance: self.instance,
         });
     }
 
@@ -188,6 +201,7 @@ impl MeshSink<'_> {
             normal: to_f32(&(optical_from_local.rotation * face)),
             vertex_normals: Some(n.map(|v| to_f32(&(optical_from_local.rotation * v)))),
             material,
+            instance: self.instance,
         });
     }
 
@@ -490,6 +504,7 @@ pub fn workspace_triangles(ws: &Workspace, optical_from_base: Isometry3<f64>) ->
     let mut sink = MeshSink {
         out: &mut out,
         optical_from_base,
+        instance: NO_INSTANCE,
     };
     sink.push_table(&ws.table);
     sink.push_plate(&ws.assembly_plate);
@@ -497,7 +512,9 @@ pub fn workspace_triangles(ws: &Workspace, optical_from_base: Isometry3<f64>) ->
     out
 }
 
-/// Triangles of what moves in one frame (bricks, arm, gripper), appended to `out`.
+/// Triangles of what moves in one frame (bricks, arm, gripper), appended to `out`: brick k of
+/// `scene.bricks` (0-based) with instance k + 1, the rest with [`NO_INSTANCE`]. Bricks beyond
+/// [`MAX_BRICKS`] (which [`check_frame_scene`] rejects) are left out.
 pub fn frame_triangles(
     scene: &FrameScene,
     optical_from_base: Isometry3<f64>,
@@ -506,10 +523,13 @@ pub fn frame_triangles(
     let mut sink = MeshSink {
         out,
         optical_from_base,
+        instance: NO_INSTANCE,
     };
-    for brick in &scene.bricks {
+    for (brick, instance) in scene.bricks.iter().zip(1..=u16::MAX) {
+        sink.instance = instance;
         sink.push_brick(brick);
     }
+    sink.instance = NO_INSTANCE;
     if let Some(arm) = &scene.arm {
         sink.push_arm(arm);
     }
@@ -571,8 +591,15 @@ pub fn check_workspace(ws: &Workspace) -> Result<(), RenderError> {
     Ok(())
 }
 
-/// Checks that a frame's scene can be drawn.
+/// Checks that a frame's scene can be drawn: at most [`MAX_BRICKS`] bricks (each has its own
+/// instance id), each drawable, the arm's joint values, the gripper and the glare.
 pub fn check_frame_scene(scene: &FrameScene) -> Result<(), RenderError> {
+    if scene.bricks.len() > MAX_BRICKS {
+        return Err(RenderError::TooManyBricks {
+            count: scene.bricks.len(),
+            max: MAX_BRICKS,
+        });
+    }
     for (index, brick) in scene.bricks.iter().enumerate() {
         check_brick(brick).map_err(|source| RenderError::Brick {
             index,
@@ -627,6 +654,7 @@ mod tests {
         let mut sink = MeshSink {
             out: &mut out,
             optical_from_base: Isometry3::identity(),
+            instance: NO_INSTANCE,
         };
         f(&mut sink);
         out
@@ -719,5 +747,44 @@ mod tests {
         let tris = count_for(|s| s.push_brick(&brick));
         let per_stud = 2 * CYLINDER_SIDES + CYLINDER_SIDES - 2;
         assert_eq!(tris.len(), 12 + 8 * per_stud);
+    }
+
+    #[test]
+    fn bricks_get_their_1_based_index_and_the_rest_no_instance() {
+        let ws = Workspace::example();
+        let scene = FrameScene::example(&ws, 0);
+        assert!(scene.bricks.len() >= 2 && scene.arm.is_some() && scene.gripper.is_some());
+        let mut tris = Vec::new();
+        frame_triangles(&scene, Isometry3::identity(), &mut tris);
+        // Bricks first, in order, each with its own triangles; then the arm and gripper.
+        let mut start = 0;
+        for (k, brick) in scene.bricks.iter().enumerate() {
+            let n = count_for(|s| s.push_brick(brick)).len();
+            let ids: Vec<u16> = tris[start..start + n].iter().map(|t| t.instance).collect();
+            assert!(ids.iter().all(|&id| usize::from(id) == k + 1), "brick {k}");
+            start += n;
+        }
+        assert!(start < tris.len());
+        assert!(tris[start..].iter().all(|t| t.instance == NO_INSTANCE));
+        let statics = workspace_triangles(&ws, Isometry3::identity());
+        assert!(statics.iter().all(|t| t.instance == NO_INSTANCE));
+    }
+
+    #[test]
+    fn more_bricks_than_instance_ids_is_an_error() {
+        let brick = crate::synth::scene::duplo_brick([2, 2], [1, 1, 1], Isometry3::identity());
+        let mut scene = FrameScene {
+            bricks: vec![brick; MAX_BRICKS],
+            ..FrameScene::default()
+        };
+        assert_eq!(check_frame_scene(&scene), Ok(()));
+        scene.bricks.push(scene.bricks[0].clone());
+        assert_eq!(
+            check_frame_scene(&scene),
+            Err(RenderError::TooManyBricks {
+                count: MAX_BRICKS + 1,
+                max: MAX_BRICKS
+            })
+        );
     }
 }

@@ -1,4 +1,5 @@
-//! RGB-D rendering of synth scenes: colour (rgb8) and depth aligned to colour (16UC1 mm).
+//! RGB-D rendering of synth scenes: colour (rgb8), depth aligned to colour (16UC1 mm) and the
+//! exact visible instance id of every pixel (the truth of `/gt/instances`).
 //!
 //! This module owns the renderer: [`render_frame`], [`render_frames`] and the [`Renderer`]
 //! behind them, [`RenderConfig`], [`RgbdFrame`] and [`RenderError`]. It is a small hand-written
@@ -12,8 +13,10 @@
 //!   smooth cylinders and capsules);
 //! - [`raster`]: near-plane clipping, edge-function rasterisation, z-buffer, Lambert +
 //!   ambient (per face on flat faces, per pixel from interpolated normals on curved ones),
-//!   Blinn-Phong highlights on plastic when [`RenderConfig::specular`] is on;
-//! - [`glare`]: bright blobs composited over the colour, the depth left as the surface's;
+//!   Blinn-Phong highlights on plastic when [`RenderConfig::specular`] is on, and the instance
+//!   id of the nearest surface per pixel;
+//! - [`glare`]: bright blobs composited over the colour, the depth and instance ids left as the
+//!   surface's;
 //! - [`noise`]: the D435-like depth noise ([`DepthNoise`]) and the conversion to millimetres.
 //!
 //! **Static cache.** The camera is fixed, so [`Renderer::new`] rasterises the workspace (table,
@@ -23,6 +26,11 @@
 //!
 //! **Background.** Beyond the table the image shows [`BACKGROUND_RGB`] (a dim grey floor) with
 //! depth 0: too far and too dark for the stereo matcher, as on the real camera.
+//!
+//! **Instances**: [`RgbdFrame::instance`] holds, per pixel, k where the k-th brick of
+//! [`FrameScene::bricks`] (1-based) is the nearest surface, 0 where the table, a plate, the arm,
+//! the gripper or nothing is; it is exact (no noise, no depth holes), so a brick's visible mask
+//! is its pixels with id k.
 //!
 //! **Depth** is optical z (what a RealSense reports), not ray length. **Colour** gets no noise
 //! (it stays compressible). **Determinism**: the noise of a frame comes from
@@ -41,6 +49,9 @@
 //! let frame = render_frame(&ws, &cam, &scene, &RenderConfig::default(), 0).unwrap();
 //! assert_eq!(frame.rgb.len(), 3 * 320 * 240);
 //! assert!(frame.depth_mm.iter().any(|&d| d > 0));
+//! // The example's bricks show with their ids 1..=n; the table and plates are 0.
+//! assert!(frame.instance.iter().any(|&k| k == 1));
+//! assert!(frame.instance.iter().all(|&k| usize::from(k) <= scene.bricks.len()));
 //! ```
 
 pub mod glare;
@@ -95,6 +106,8 @@ pub struct RgbdFrame {
     pub rgb: Vec<u8>,
     /// 16UC1 millimetres of optical z, aligned to colour, 0 = invalid.
     pub depth_mm: Vec<u16>,
+    /// Visible instance per pixel: k for the k-th brick of the scene (1-based), 0 for none.
+    pub instance: Vec<u16>,
 }
 
 /// Why a frame could not be rendered.
@@ -116,6 +129,8 @@ pub enum RenderError {
     },
     #[error("gripper opening {opening_m} m out of range (0..={max_opening_m} m)")]
     BadOpening { opening_m: f64, max_opening_m: f64 },
+    #[error("{count} bricks in a frame, at most {max} (one 16-bit instance id each)")]
+    TooManyBricks { count: usize, max: usize },
     #[error("brick {index}: {source}")]
     Brick {
         index: usize,
@@ -195,6 +210,7 @@ impl Renderer {
             height: self.cam.intrinsics.height,
             rgb: fb.rgb,
             depth_mm,
+            instance: fb.instance,
         })
     }
 

@@ -1,8 +1,9 @@
 //! The z-buffer rasteriser.
 //!
 //! This module owns [`Framebuffer`] (colour, optical-z depth in metres — what a RealSense
-//! reports, z, not ray length — and the cosine of the incidence angle the depth noise needs)
-//! and [`draw_triangles`]: back-face culling by the face normal, clipping against the near
+//! reports, z, not ray length — the cosine of the incidence angle the depth noise needs, and
+//! the instance id of the surface seen, written with the colour under the same z-test) and
+//! [`draw_triangles`]: back-face culling by the face normal, clipping against the near
 //! plane [`NEAR_M`], projection, a scan of each row's span inside the triangle with incremental
 //! edge functions and perspective-correct depth (1/z is affine in screen space, so planar faces
 //! get exact z). Pixels are sampled at their centres, which sit at integer coordinates (OpenCV
@@ -27,7 +28,7 @@ pub const SPECULAR: f32 = 0.45;
 /// Light direction in the base frame (towards the light): from above, a little from +x.
 pub const LIGHT_IN_BASE: [f64; 3] = [0.35, 0.15, 1.0];
 
-/// Colour, depth and incidence per pixel, row-major.
+/// Colour, depth, incidence and instance id per pixel, row-major.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Framebuffer {
     pub width: usize,
@@ -37,6 +38,8 @@ pub struct Framebuffer {
     pub depth_m: Vec<f32>,
     /// |cos| of the angle between the surface normal and the viewing ray (1 = head-on).
     pub cos_incidence: Vec<f32>,
+    /// [`Triangle::instance`] of the nearest surface; 0 where nothing was drawn.
+    pub instance: Vec<u16>,
 }
 
 impl Framebuffer {
@@ -53,6 +56,7 @@ impl Framebuffer {
             rgb,
             depth_m: vec![f32::INFINITY; n],
             cos_incidence: vec![0.0; n],
+            instance: vec![0; n],
         }
     }
 }
@@ -145,6 +149,7 @@ struct FaceShade {
     normal: Vector3<f32>,
     smooth: bool,
     shiny: bool,
+    instance: u16,
 }
 
 impl FaceShade {
@@ -156,6 +161,7 @@ impl FaceShade {
             normal: tri.normal,
             smooth: tri.vertex_normals.is_some(),
             shiny: view.specular && tri.material.shiny,
+            instance: tri.instance,
         }
     }
 
@@ -250,6 +256,7 @@ fn raster_screen_triangle(
                         let (rgb, cos) = shade.at(ray, normal, &view.light);
                         fb.depth_m[i] = z;
                         fb.cos_incidence[i] = cos;
+                        fb.instance[i] = shade.instance;
                         fb.rgb[3 * i..3 * i + 3].copy_from_slice(&rgb);
                     }
                 }
@@ -348,12 +355,14 @@ mod tests {
                 normal,
                 vertex_normals: None,
                 material,
+                instance: 0,
             },
             Triangle {
                 p: [c[0], c[3], c[2]],
                 normal,
                 vertex_normals: None,
                 material,
+                instance: 0,
             },
         ]
     }
@@ -376,6 +385,38 @@ mod tests {
     }
 
     #[test]
+    fn the_nearest_surface_sets_the_instance_id_in_any_order() {
+        // The near square (id 2) in front of the far one (id 1): drawn in either order, the
+        // ids follow the depth test, and pixels where nothing was drawn stay 0.
+        let with_id = |z, half, id| {
+            let mut tris = facing_square(z, half, [9, 9, 9]);
+            for t in &mut tris {
+                t.instance = id;
+            }
+            tris
+        };
+        let (far, near) = (with_id(2.0, 0.5, 1), with_id(1.0, 0.1, 2));
+        for order in [[&far, &near], [&near, &far]] {
+            let mut fb = Framebuffer::new(100, 100, [0, 0, 0]);
+            for tris in order {
+                draw_triangles(&mut fb, tris, &view());
+            }
+            let id = |x: usize, y: usize| fb.instance[y * 100 + x];
+            assert_eq!((id(50, 50), id(70, 50), id(80, 50)), (2, 1, 0));
+            let count = |k| fb.instance.iter().filter(|&&i| i == k).count();
+            assert_eq!(count(2), 21 * 21);
+            assert_eq!(count(1), 51 * 51 - 21 * 21);
+            // Where an id was drawn there is depth, and nowhere else.
+            assert!(
+                fb.instance
+                    .iter()
+                    .zip(&fb.depth_m)
+                    .all(|(&k, d)| (k != 0) == d.is_finite())
+            );
+        }
+    }
+
+    #[test]
     fn row_span_keeps_every_covered_pixel() {
         // A thin diagonal triangle over a 200 px wide rectangle: the span per row is short,
         // and scanning only it covers the same pixels as scanning the whole row.
@@ -390,6 +431,7 @@ mod tests {
             normal: Vector3::new(0.0, 0.0, -1.0),
             vertex_normals: None,
             material,
+            instance: 0,
         };
         let v = View {
             fx: 200.0,
