@@ -2,7 +2,8 @@
 //! depth of a known brick, colours and occlusion, the D435-like noise (σ ∝ z², edges, steep
 //! faces, determinism), the gripper's fingers, the arm's links where forward kinematics puts
 //! them and hiding the bricks behind them, smooth shading of curved links, batch = sequential,
-//! and bad input as errors.
+//! bad input as errors, and the instance ids: every id-k pixel back-projected onto brick k, the
+//! table, plates, arm and gripper 0, a hidden brick without pixels, glare leaving ids alone.
 
 use duplo_batch::model::camera::{CameraError, PinholeCamera};
 use duplo_batch::model::pose::tool_down_pose;
@@ -13,8 +14,8 @@ use duplo_batch::synth::render::{
     BACKGROUND_RGB, DepthNoise, RenderConfig, RenderError, RgbdFrame, render_frame, render_frames,
 };
 use duplo_batch::synth::scene::{
-    ArmView, BrickView, DUPLO_BRICK_HEIGHT_M, FrameScene, Glare, GripperView, Workspace, colors,
-    duplo_brick,
+    ArmView, BrickView, DUPLO_BRICK_HEIGHT_M, FrameScene, Glare, GripperView, STUD_HEIGHT_M,
+    Workspace, colors, duplo_brick,
 };
 use nalgebra::{Isometry3, Point3};
 
@@ -92,6 +93,35 @@ fn scene_of(bricks: Vec<BrickView>) -> FrameScene {
     }
 }
 
+/// How many pixels of `frame` show instance `id`.
+fn id_count(frame: &RgbdFrame, id: u16) -> usize {
+    frame.instance.iter().filter(|&&k| k == id).count()
+}
+
+/// The base point seen at pixel `i` of `frame`, back-projected with its depth; `None` where
+/// there is no depth.
+fn back_project(cam: &CameraModel, frame: &RgbdFrame, i: usize) -> Option<Point3<f64>> {
+    let d = frame.depth_mm[i];
+    let w = frame.width as usize;
+    let uv = [(i % w) as f64, (i / w) as f64];
+    (d > 0).then(|| {
+        let p = cam.intrinsics.back_project(uv, f64::from(d) / 1000.0);
+        cam.base_from_optical * Point3::from(p)
+    })
+}
+
+/// Whether the base point `p` lies in `brick`'s body box grown by `grow_m` on every side
+/// (negative: shrunk), with the stud layer on top when `with_studs`.
+fn in_brick(brick: &BrickView, p: &Point3<f64>, grow_m: f64, with_studs: bool) -> bool {
+    let q = brick.base_from_body.inverse_transform_point(p);
+    let half = brick
+        .studs
+        .map(|n| 0.5 * f64::from(n) * brick.stud_pitch_m + grow_m);
+    let hz = 0.5 * brick.height_m;
+    let top = hz + if with_studs { STUD_HEIGHT_M } else { 0.0 } + grow_m;
+    q.x.abs() <= half[0] && q.y.abs() <= half[1] && q.z >= -hz - grow_m && q.z <= top
+}
+
 #[test]
 fn brick_top_centre_projects_by_the_pinhole_model_with_its_optical_z() {
     let ws = open_workspace();
@@ -161,10 +191,17 @@ fn a_brick_behind_a_nearer_one_is_hidden() {
         count_blue(&alone) > 100,
         "the blue brick is visible on its own"
     );
-    // Drawn in either order, the nearer red brick wins.
-    for bricks in [vec![blue.clone(), red_above.clone()], vec![red_above, blue]] {
+    assert_eq!(id_count(&alone, 1), count_blue(&alone));
+    // Drawn in either order, the nearer red brick wins, in colour and in the ids: the blue
+    // brick's id (its place in the list) has no pixel, the red one's has them all.
+    for (bricks, blue_id, red_id) in [
+        (vec![blue.clone(), red_above.clone()], 1, 2),
+        (vec![red_above, blue], 2, 1),
+    ] {
         let frame = render_frame(&ws, &cam, &scene_of(bricks), &clean(), 0).unwrap();
         assert_eq!(count_blue(&frame), 0);
+        assert_eq!(id_count(&frame, blue_id), 0);
+        assert!(id_count(&frame, red_id) > count_blue(&alone));
     }
 }
 
@@ -668,6 +705,97 @@ fn the_arm_hides_a_brick_below_it_in_colour_and_depth() {
         red(&hidden),
         red(&alone)
     );
+    // The instance ids agree: the brick's id where it shows, 0 (the arm) where the forearm
+    // covers it, and fewer id pixels behind the arm, as many as red pixels.
+    let id_at = |f: &RgbdFrame| f.instance[v * f.width as usize + u];
+    assert_eq!((id_at(&alone), id_at(&hidden)), (1, 0));
+    assert_eq!(id_count(&alone, 1), red(&alone));
+    assert!(id_count(&hidden, 1) < id_count(&alone, 1) / 2);
+    assert_eq!(id_count(&hidden, 1), red(&hidden));
+}
+
+#[test]
+fn instance_ids_back_project_onto_their_brick_and_are_0_elsewhere() {
+    // The example frame (16 bricks on the plates and in the gripper, the UR5, the 2F-85),
+    // noise-free: every pixel with id k lies, by its depth, on brick k (box and studs, within
+    // 2 mm: the depth is rounded to 1 mm); no pixel with id 0 lies inside a brick; the table
+    // and the plates' tops are id 0; every brick, all partly in view, has its id.
+    let ws = Workspace::example();
+    let cam = camera([0.95, 0.0, 0.75], [0.45, 0.0, 0.0], 320, 240);
+    let scene = FrameScene::example(&ws, 100);
+    assert!(scene.arm.is_some() && scene.gripper.is_some());
+    let frame = render_frame(&ws, &cam, &scene, &clean(), 0).unwrap();
+    let n = scene.bricks.len();
+    let mut per_id = vec![0usize; n + 1];
+    let (mut table, mut plate_tops) = (0, 0);
+    for (i, &id) in frame.instance.iter().enumerate() {
+        let k = usize::from(id);
+        assert!(k <= n, "pixel {i}: id {k} of {n} bricks");
+        per_id[k] += 1;
+        let Some(p) = back_project(&cam, &frame, i) else {
+            assert_eq!(k, 0, "pixel {i}: a brick without depth");
+            continue;
+        };
+        if k > 0 {
+            assert!(
+                in_brick(&scene.bricks[k - 1], &p, 0.002, true),
+                "pixel {i}: id {k} at {p} off its brick"
+            );
+        } else {
+            let inside = scene
+                .bricks
+                .iter()
+                .position(|b| in_brick(b, &p, -0.002, false));
+            assert_eq!(inside, None, "pixel {i}: id 0 at {p} inside a brick");
+        }
+        // The table top (z = 0) and the plates' tops (z = 9.6 mm), away from the bricks
+        // standing on them, are never a brick's.
+        let near_a_brick = scene.bricks.iter().any(|b| in_brick(b, &p, 0.002, true));
+        if p.z.abs() < 0.001 && !near_a_brick {
+            assert_eq!(k, 0, "table pixel {i}");
+            table += 1;
+        }
+        if (p.z - 0.0096).abs() < 0.0005 && !near_a_brick {
+            assert_eq!(k, 0, "plate pixel {i}");
+            plate_tops += 1;
+        }
+    }
+    assert!(
+        table > 5000 && plate_tops > 2000,
+        "{table} table, {plate_tops} plate px"
+    );
+    // Even the layer-0 bricks under the structure show a side (28 px at least).
+    assert!(
+        per_id[1..].iter().all(|&c| c >= 20),
+        "ids per brick: {per_id:?}"
+    );
+}
+
+#[test]
+fn glare_changes_the_colour_of_a_brick_but_not_its_instance_ids() {
+    let ws = open_workspace();
+    let cam = camera([0.15, 0.0, 0.7], [0.15, 0.0, 0.0], 320, 240);
+    let brick = brick_on_table([4, 4], colors::BLUE, 0.15, 0.0, 0.0);
+    let plain = scene_of(vec![brick]);
+    let top = [0.15, 0.0, DUPLO_BRICK_HEIGHT_M + STUD_HEIGHT_M];
+    let glared = FrameScene {
+        glare: vec![Glare {
+            base_point_m: top,
+            radius_m: 0.02,
+        }],
+        ..plain.clone()
+    };
+    let without = render_frame(&ws, &cam, &plain, &clean(), 0).unwrap();
+    let with = render_frame(&ws, &cam, &glared, &clean(), 0).unwrap();
+    let (u, v, _) = pinhole(&cam, top);
+    assert!(
+        pixel(&with, u, v).0.iter().all(|&c| c >= 240),
+        "glare on the brick"
+    );
+    assert_ne!(with.rgb, without.rgb);
+    assert_eq!(with.instance[v * 320 + u], 1);
+    assert_eq!(with.instance, without.instance);
+    assert_eq!(with.depth_mm, without.depth_mm);
 }
 
 #[test]
