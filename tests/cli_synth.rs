@@ -1,8 +1,8 @@
 //! The `synth` and `synth-campaign` commands as the real binary: exit codes and one-line
 //! errors for bad faults, infeasible specs and bad initial layouts; a WorkBenchMark initial
-//! layout honoured in the recorded truth; a run without rendering; a run that fails early
-//! listing only the faults it injected; a campaign's files and manifest, one row per spec
-//! whatever its run does, from any working directory.
+//! layout honoured in the recorded truth; a run without rendering (and so without instance
+//! images); a run that fails early listing only the faults it injected; a campaign's files
+//! and manifest, one row per spec whatever its run does, from any working directory.
 
 mod common;
 use common::{run, stderr};
@@ -384,7 +384,9 @@ fn no_render_records_motion_and_truth_without_images() {
         assert!(topics.iter().any(|x| x == t), "{t} missing: {topics:?}");
     }
     assert!(
-        !topics.iter().any(|t| t.starts_with("/camera")),
+        !topics
+            .iter()
+            .any(|t| t.starts_with("/camera") || t == "/gt/instances"),
         "{topics:?}"
     );
     let meta = rec.metadata().iter().find(|m| m.name == "duplo").unwrap();

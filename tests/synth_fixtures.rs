@@ -146,6 +146,7 @@ fn fixtures_carry_every_topic_at_its_rate_with_attachment_and_metadata() {
             "/camera/color/camera_info",
             "/camera/aligned_depth_to_color/camera_info",
             "/gt/bricks",
+            "/gt/instances",
         ] {
             assert_eq!(c[topic], frames, "{name} {topic}");
         }
@@ -183,6 +184,19 @@ fn fixtures_carry_every_topic_at_its_rate_with_attachment_and_metadata() {
         );
         let (_, depth) = &read::<Image>(&rec, "/camera/aligned_depth_to_color/image_raw")[0];
         assert_eq!((depth.encoding.as_str(), depth.step), ("16UC1", 640));
+        // Instance ids: mono16 beside the colour image, 0 or a brick of /gt/bricks.
+        let (_, ids) = &read::<Image>(&rec, "/gt/instances")[0];
+        assert_eq!(
+            (ids.encoding.as_str(), ids.step, &ids.header),
+            ("mono16", 640, &img.header)
+        );
+        let (_, bricks) = &read::<BrickStateArray>(&rec, "/gt/bricks")[0];
+        let max_id = ids
+            .data
+            .chunks_exact(2)
+            .map(|b| u16::from_le_bytes([b[0], b[1]]))
+            .max();
+        assert_eq!(max_id, u16::try_from(bricks.bricks.len()).ok(), "{name}");
         let mm: Vec<u16> = depth
             .data
             .chunks_exact(2)
@@ -378,8 +392,8 @@ fn python_rosbags_decodes_a_fixture_like_ours() {
         failures.len(),
         failures[..failures.len().min(10)].join("\n")
     );
-    // A clean run has no /gt/fault channel: nine topics.
-    assert_eq!(seen.len(), 9, "{seen:?}");
+    // A clean run has no /gt/fault channel: ten topics.
+    assert_eq!(seen.len(), 10, "{seen:?}");
 }
 
 #[test]

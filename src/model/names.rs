@@ -14,6 +14,9 @@ pub mod topics {
     pub const EVENT: &str = "/assembly/event";
     pub const GT_BRICKS: &str = "/gt/bricks";
     pub const GT_FAULT: &str = "/gt/fault";
+    /// Per camera frame (the colour image's stamp and frame): `mono16`, the visible instance id
+    /// of every pixel (0 none, k the k-th brick of the same frame's `/gt/bricks`).
+    pub const GT_INSTANCES: &str = "/gt/instances";
 }
 
 /// TF frame names: `base` (z up, table top at z = 0), the flange, the camera optical frame

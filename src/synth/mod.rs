@@ -10,9 +10,10 @@
 //!   baseplates) and, per frame, a [`scene::FrameScene`] (bricks, the arm at its joint values,
 //!   the gripper, glare spots);
 //! - [`camera`]: the fixed RealSense-D435-like camera (the shared
-//!   [`crate::model::camera::PinholeCamera`] with a rate and a pose);
+//!   [`crate::model::camera::PinholeCamera`] with a rate and a pose), movable for perturbation
+//!   tests;
 //! - [`render`]: a CPU z-buffer rasteriser producing aligned colour (rgb8) and depth (16UC1 mm)
-//!   with a D435-like depth noise model;
+//!   with a D435-like depth noise model, and the exact visible instance id of every pixel;
 //! - [`record`]: the CDR encoder and the MCAP recorder; [`recording`]: a run's topics;
 //! - [`run`]: one run from its inputs; [`campaign`]: many, over the tier structures that
 //!   [`tier_specs`] embeds.

@@ -1,8 +1,10 @@
 //! From a simulated run to its MCAP recording: the workspace and camera the renderer draws,
 //! one scene per camera frame, and every topic of `model::names` written in log-time order —
 //! colour and aligned depth with their camera info, joint states, `/tf` (base → tool0 at the
-//! joint-state rate), `/tf_static`, `/assembly/event`, and the truth on `/gt/bricks` and
-//! `/gt/fault` — with the `target.yaml` attachment and the `duplo` metadata record.
+//! joint-state rate), `/tf_static`, `/assembly/event`, and the truth on `/gt/bricks`,
+//! `/gt/instances` (per rendered frame, `mono16`: the visible brick of every pixel, 0 none, k
+//! the k-th brick of `/gt/bricks`) and `/gt/fault` — with the `target.yaml` attachment and the
+//! `duplo` metadata record.
 //!
 //! Frames are rendered in batches on the rayon pool while the recorder compresses the previous
 //! batch, so memory holds a batch, not the run.
@@ -216,11 +218,33 @@ fn pose_of(p: &Isometry3<f64>) -> Pose {
     }
 }
 
-/// The colour and aligned-depth images of one rendered frame.
-fn rgbd_images(t_ns: i64, f: RgbdFrame) -> (Image, Image) {
-    let depth: Vec<u8> = f.depth_mm.iter().flat_map(|d| d.to_le_bytes()).collect();
-    (
-        Image {
+/// The images of one rendered frame, all stamped `t_ns` in the camera frame.
+struct FrameImages {
+    color: Image,
+    depth: Image,
+    /// `/gt/instances`.
+    instances: Image,
+}
+
+/// A little-endian 16-bit image (`16UC1` depth, `mono16` instance ids) of `f`'s size.
+fn u16_image(t_ns: i64, f: &RgbdFrame, encoding: &str, values: &[u16]) -> Image {
+    Image {
+        header: Header::new(t_ns, frames::CAMERA),
+        height: f.height,
+        width: f.width,
+        encoding: encoding.into(),
+        is_bigendian: false,
+        step: 2 * f.width,
+        data: values.iter().flat_map(|d| d.to_le_bytes()).collect(),
+    }
+}
+
+/// The colour, aligned-depth and instance images of one rendered frame.
+fn frame_images(t_ns: i64, f: RgbdFrame) -> FrameImages {
+    let depth = u16_image(t_ns, &f, "16UC1", &f.depth_mm);
+    let instances = u16_image(t_ns, &f, "mono16", &f.instance);
+    FrameImages {
+        color: Image {
             header: Header::new(t_ns, frames::CAMERA),
             height: f.height,
             width: f.width,
@@ -229,16 +253,9 @@ fn rgbd_images(t_ns: i64, f: RgbdFrame) -> (Image, Image) {
             step: 3 * f.width,
             data: f.rgb,
         },
-        Image {
-            header: Header::new(t_ns, frames::CAMERA),
-            height: f.height,
-            width: f.width,
-            encoding: "16UC1".into(),
-            is_bigendian: false,
-            step: 2 * f.width,
-            data: depth,
-        },
-    )
+        depth,
+        instances,
+    }
 }
 
 fn joint_state(row: &JointRow, prev: Option<&JointRow>, names: &[String]) -> JointState {
@@ -336,6 +353,7 @@ fn qos_metadata() -> BTreeMap<String, BTreeMap<String, String>> {
         topics::TF_STATIC,
         topics::EVENT,
         topics::GT_BRICKS,
+        topics::GT_INSTANCES,
         topics::GT_FAULT,
     ];
     all.iter()
@@ -495,6 +513,7 @@ pub fn write_recording(
                 rec.write(topics::TF, t_ns, &tf)?;
             }
             Item::Frame(i) => {
+                let mut instances = None;
                 if let Some(renderer) = &renderer {
                     if rendered.is_empty() {
                         let end = (next_to_render + RENDER_BATCH).min(t.frames.len());
@@ -508,20 +527,24 @@ pub fn write_recording(
                     let Some(frame) = rendered.pop_front() else {
                         return Err(SynthError::Config(format!("frame {i} was not rendered")));
                     };
-                    let (color, depth) = rgbd_images(t_ns, frame);
+                    let images = frame_images(t_ns, frame);
                     let info = cam
                         .intrinsics
                         .camera_info(Header::new(t_ns, frames::CAMERA));
-                    rec.write(topics::COLOR, t_ns, &color)?;
+                    rec.write(topics::COLOR, t_ns, &images.color)?;
                     rec.write(topics::COLOR_INFO, t_ns, &info)?;
-                    rec.write(topics::DEPTH, t_ns, &depth)?;
+                    rec.write(topics::DEPTH, t_ns, &images.depth)?;
                     rec.write(topics::DEPTH_INFO, t_ns, &info)?;
+                    instances = Some(images.instances);
                 }
                 rec.write(
                     topics::GT_BRICKS,
                     t_ns,
                     &gt_bricks(&t.frames[i], &config.spec),
                 )?;
+                if let Some(instances) = &instances {
+                    rec.write(topics::GT_INSTANCES, t_ns, instances)?;
+                }
                 progress.advance(1);
             }
             Item::Event(i) => rec.write(topics::EVENT, t_ns, &t.events[i])?,
