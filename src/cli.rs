@@ -99,6 +99,15 @@ pub struct CameraArgs {
     /// Noise-free depth.
     #[arg(long)]
     pub no_depth_noise: bool,
+    /// Move the camera from its fixed placement by X,Y,Z metres along its own optical axes
+    /// (x right, y down, z forward in the image), each -0.5 to 0.5; /tf_static records the
+    /// moved pose. A perturbation for testing perception.
+    #[arg(long, value_name = "X,Y,Z", allow_hyphen_values = true, value_parser = shift_m)]
+    pub camera_shift: Option<[f64; 3]>,
+    /// Then tilt (pitch) the camera about its own x axis by DEG degrees, -30 to 30; positive
+    /// turns the view up.
+    #[arg(long, value_name = "DEG", allow_negative_numbers = true, value_parser = tilt_deg)]
+    pub camera_tilt: Option<f64>,
 }
 
 /// The number `text` if `ok` holds for it, else a message naming it with `unit` and the
@@ -119,6 +128,21 @@ fn rate_hz(text: &str) -> Result<f64, String> {
     number_in(text, |v| (0.1..=120.0).contains(&v), "Hz", "0.1 to 120")
 }
 
+/// A camera shift: three comma-separated numbers in metres, each -0.5 to 0.5.
+fn shift_m(text: &str) -> Result<[f64; 3], String> {
+    let parts: Vec<&str> = text.split(',').collect();
+    let [x, y, z] = parts[..] else {
+        return Err(format!("{text:?} is not X,Y,Z (three numbers)"));
+    };
+    let each = |t: &str| number_in(t.trim(), |v| (-0.5..=0.5).contains(&v), "m", "-0.5 to 0.5");
+    Ok([each(x)?, each(y)?, each(z)?])
+}
+
+/// A camera tilt in degrees, -30 to 30.
+fn tilt_deg(text: &str) -> Result<f64, String> {
+    number_in(text, |v| (-30.0..=30.0).contains(&v), "deg", "-30 to 30")
+}
+
 /// A time limit in seconds, above 0 and at most a day.
 fn seconds(text: &str) -> Result<f64, String> {
     number_in(text, |v| v > 0.0 && v <= 86_400.0, "s", "(0, 86400]")
@@ -137,6 +161,8 @@ impl CameraArgs {
             rate_hz: self.rate,
             specular: !self.no_specular,
             depth_noise: !self.no_depth_noise,
+            shift_m: self.camera_shift.unwrap_or([0.0; 3]),
+            tilt_rad: self.camera_tilt.unwrap_or(0.0).to_radians(),
         }
     }
 }
@@ -401,6 +427,64 @@ impl PlanArgs {
                 StabilityArg::Off => Stability::Off,
             },
             max_states: self.max_states,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn camera_of(args: &[&str]) -> Result<CameraSettings, clap::Error> {
+        let mut argv = vec!["duplo-batch", "synth"];
+        argv.extend(args);
+        match Cli::try_parse_from(argv)?.command {
+            Command::Synth(a) => Ok(a.camera.settings()),
+            _ => unreachable!("parsed as synth"),
+        }
+    }
+
+    #[test]
+    fn camera_shift_and_tilt_parse_with_their_sign_and_default_to_none() {
+        let none = camera_of(&[]).unwrap();
+        assert_eq!((none.shift_m, none.tilt_rad), ([0.0; 3], 0.0));
+        assert!(!none.is_moved());
+        let moved = camera_of(&["--camera-shift", "-0.1,0, 0.05", "--camera-tilt", "-10"]).unwrap();
+        assert_eq!(moved.shift_m, [-0.1, 0.0, 0.05]);
+        assert_eq!(moved.tilt_rad, (-10f64).to_radians());
+        assert!(moved.is_moved());
+        let tilt_only = camera_of(&["--camera-tilt=30"]).unwrap();
+        assert_eq!(
+            (tilt_only.shift_m, tilt_only.tilt_rad),
+            ([0.0; 3], 30f64.to_radians())
+        );
+    }
+
+    #[test]
+    fn camera_shift_and_tilt_out_of_range_are_refused_naming_the_range() {
+        for (args, want) in [
+            (
+                ["--camera-shift", "0.6,0,0"],
+                "0.6 m is outside -0.5 to 0.5",
+            ),
+            (
+                ["--camera-shift", "0,0,nan"],
+                "NaN m is outside -0.5 to 0.5",
+            ),
+            (
+                ["--camera-shift", "0.1,0"],
+                "\"0.1,0\" is not X,Y,Z (three numbers)",
+            ),
+            (["--camera-shift", "0.1,x,0"], "\"x\" is not a number"),
+            (["--camera-tilt", "31"], "31 deg is outside -30 to 30"),
+            (["--camera-tilt", "-30.5"], "-30.5 deg is outside -30 to 30"),
+            (
+                ["--camera-tilt=-inf", "-q"],
+                "-inf deg is outside -30 to 30",
+            ),
+        ] {
+            let err = camera_of(&args).expect_err("refused").to_string();
+            assert!(err.contains(want), "{args:?}: {err}");
         }
     }
 }

@@ -1,19 +1,25 @@
 //! A synth recording's truth against its own images, as the real binary writes them (the
 //! reference 7-brick run at 320x240, 2 Hz, noise-free depth):
-//! `/gt/instances` is one `mono16` little-endian image per colour frame, with its stamp and
-//! frame; every pixel with id k, back-projected with the depth through the recorded camera
-//! (`/tf_static`, `camera_info`), lies on brick k's box from the same frame's `/gt/bricks`, no
-//! pixel with id 0 lies inside a brick, and every brick shows in the first frame.
+//! - `/gt/instances` is one `mono16` little-endian image per colour frame, with its stamp and
+//!   frame; every pixel with id k, back-projected with the depth through the recorded camera
+//!   (`/tf_static`, `camera_info`), lies on brick k's box from the same frame's `/gt/bricks`,
+//!   no pixel with id 0 lies inside a brick, and every brick shows in the first frame;
+//! - `--camera-shift` / `--camera-tilt` move the camera `/tf_static` records by exactly that
+//!   (in its own frame), the renderer draws from the moved camera, and both plates stay in
+//!   view.
 
 use std::path::Path;
 use std::process::Command;
 
 use duplo_batch::ingest::{self, OpenOptions, ReadFilter, Recording};
 use duplo_batch::model::camera::PinholeCamera;
+use duplo_batch::model::pose::rot_x;
 use duplo_batch::model::{Catalog, TargetSpec};
 use duplo_batch::msg::typed::{CameraInfo, Image, TfMessage};
 use duplo_batch::msg::{BrickStateArray, TypedMessage, WireFormat};
-use duplo_batch::synth::scene::STUD_HEIGHT_M;
+use duplo_batch::synth::recording::workspace;
+use duplo_batch::synth::run::{RunConfig, simulate};
+use duplo_batch::synth::scene::{Plate, STUD_HEIGHT_M};
 use nalgebra::{Isometry3, Point3, Quaternion, Translation3, UnitQuaternion};
 
 /// Runs `synth` (reference spec, seed 0, 320x240 at 2 Hz, noise-free depth) with `extra` into
@@ -206,5 +212,110 @@ fn instance_images_show_the_bricks_of_gt_bricks_where_the_depth_puts_them() {
         let id = u16::try_from(k + 1).unwrap();
         let n = first_frame_ids.iter().filter(|&&x| x == id).count();
         assert!(n >= 30, "{} shows {n} px in the first frame", b.name);
+    }
+}
+
+/// Of `plate`'s stud tops, in the first frame of `rec` seen through (`k`, `base_from_optical`):
+/// how many project into the image, and how many of those that show no brick have the depth
+/// of the stud top there (within 3 mm).
+fn stud_tops_seen(
+    rec: &Recording,
+    plate: &Plate,
+    k: &PinholeCamera,
+    base_from_optical: &Isometry3<f64>,
+) -> (usize, usize, usize) {
+    let (_, depth) = &read::<Image>(rec, "/camera/aligned_depth_to_color/image_raw")[0];
+    let (_, ids) = &read::<Image>(rec, "/gt/instances")[0];
+    let (depth, ids) = (u16_le(depth), u16_le(ids));
+    let (mut in_view, mut bare, mut matched) = (0, 0, 0);
+    for i in 0..plate.studs[0] {
+        for j in 0..plate.studs[1] {
+            let [x, y] = plate.cell_center_m(i, j);
+            let top = plate.base_from_plate * Point3::new(x, y, STUD_HEIGHT_M);
+            let p = base_from_optical.inverse_transform_point(&top);
+            let Some([u, v]) = k.project([p.x, p.y, p.z]).and_then(|uv| k.pixel_at(uv)) else {
+                continue;
+            };
+            in_view += 1;
+            let at = v as usize * k.width as usize + u as usize;
+            if ids[at] != 0 {
+                continue;
+            }
+            bare += 1;
+            if (f64::from(depth[at]) - 1e3 * p.z).abs() <= 3.0 {
+                matched += 1;
+            }
+        }
+    }
+    (in_view, bare, matched)
+}
+
+#[test]
+fn a_moved_and_tilted_camera_is_recorded_and_rendered_with_the_plates_in_view() {
+    let dir = tempfile::tempdir().unwrap();
+    let fixed = synth(&[], &dir.path().join("fixed.mcap"));
+    let moved = synth(
+        &["--camera-shift", "0.1,-0.05,0", "--camera-tilt", "10"],
+        &dir.path().join("moved.mcap"),
+    );
+    // /tf_static: the fixed pose, moved 0.1 m right and 0.05 m up in the camera's own frame,
+    // then pitched up 10° about its own x axis.
+    let (k, base_from_fixed) = recorded_camera(&fixed);
+    let (k_moved, base_from_moved) = recorded_camera(&moved);
+    assert_eq!(k_moved, k);
+    let want = base_from_fixed
+        * Isometry3::translation(0.1, -0.05, 0.0)
+        * Isometry3::from_parts(Translation3::identity(), rot_x(10f64.to_radians()));
+    assert!(
+        (base_from_moved.translation.vector - want.translation.vector).norm() < 1e-9,
+        "{base_from_moved} vs {want}"
+    );
+    assert!(base_from_moved.rotation.angle_to(&want.rotation) < 1e-9);
+    let eye_moved =
+        (base_from_moved.translation.vector - base_from_fixed.translation.vector).norm();
+    assert!((eye_moved - 0.05f64.hypot(0.1)).abs() < 1e-9);
+    let meta = moved.metadata().iter().find(|m| m.name == "duplo").unwrap();
+    assert_eq!(
+        meta.entries["camera"],
+        "320x240@2Hz shift 0.1 -0.05 0 m tilt 10 deg"
+    );
+    // The plates where the run put them (the layout of the same inputs; the recording agrees).
+    let mut config = RunConfig::new(
+        reference_spec(),
+        duplo_batch::REFERENCE_7_YAML.to_string(),
+        "reference-7".into(),
+    );
+    config.render = false;
+    let ws = workspace(&simulate(&config).unwrap().layout);
+    for (name, plate) in [
+        ("assembly_plate", &ws.assembly_plate),
+        ("pick_plate", &ws.pick_plate),
+    ] {
+        let recorded = static_pose(&moved, name);
+        assert!(
+            (recorded.translation.vector - plate.base_from_plate.translation.vector).norm() < 1e-9
+        );
+        // Rendered from the moved camera: most stud tops stay in view (all of them from the
+        // fixed camera; 82 of 120 and 375 of 483 here, the tilt turning the view away from the
+        // near edge), and where no brick stands on them the depth is theirs as the moved camera
+        // sees them, not as the fixed one would.
+        let cells = (plate.studs[0] * plate.studs[1]) as usize;
+        let (all, _, _) = stud_tops_seen(&fixed, plate, &k, &base_from_fixed);
+        assert_eq!(all, cells, "{name}: the fixed camera sees every stud");
+        let (in_view, bare, matched) = stud_tops_seen(&moved, plate, &k, &base_from_moved);
+        assert!(
+            in_view * 10 >= cells * 6,
+            "{name}: {in_view} of {cells} in view"
+        );
+        assert!(bare * 2 >= in_view, "{name}: {bare} of {in_view} bare");
+        assert!(
+            matched * 100 >= bare * 95,
+            "{name}: {matched} of {bare} at depth"
+        );
+        let (_, bare_fixed, matched_fixed) = stud_tops_seen(&moved, plate, &k, &base_from_fixed);
+        assert!(
+            matched_fixed * 10 < bare_fixed,
+            "{name}: {matched_fixed} of {bare_fixed} match the fixed camera"
+        );
     }
 }

@@ -3,13 +3,14 @@
 //!
 //! This module owns [`CameraModel`]: the shared [`PinholeCamera`] (size and intrinsics, and the
 //! `CameraInfo` written from them) plus what only a synthetic camera has, its frame rate and
-//! its fixed `base_from_optical`; [`CameraModel::d435`] to make one and [`CameraModel::look_at`]
-//! to aim it. It depends on no renderer: bad values are a [`CameraError`].
+//! its fixed `base_from_optical`; [`CameraModel::d435`] to make one, [`CameraModel::look_at`]
+//! to aim it and [`CameraModel::moved`] to perturb its placement (shift, then pitch, in its own
+//! frame). It depends on no renderer: bad values are a [`CameraError`].
 
 use nalgebra::{Isometry3, Matrix3, Point3, Rotation3, Translation3, UnitQuaternion, Vector3};
 
 use crate::model::camera::{CameraError, PinholeCamera};
-use crate::model::pose::pose_is_rigid;
+use crate::model::pose::{pose_is_rigid, rot_x};
 
 /// Focal length of the D435 colour stream at 640x480 (px).
 pub const D435_FX_AT_640_PX: f64 = 615.0;
@@ -74,6 +75,20 @@ impl CameraModel {
             Translation3::from(eye),
             UnitQuaternion::from_rotation_matrix(&rotation),
         )
+    }
+
+    /// The same camera moved by `shift_m` along its own optical axes (x right, y down, z
+    /// forward), then pitched by `tilt_rad` about its own (moved) x axis: `base_from_optical ·
+    /// T(shift) · Rx(tilt)`. A positive tilt turns the view up (optical z towards image −y).
+    /// Zero shift and tilt give the camera unchanged.
+    pub fn moved(&self, shift_m: [f64; 3], tilt_rad: f64) -> CameraModel {
+        let [x, y, z] = shift_m;
+        let shift = Isometry3::translation(x, y, z);
+        let tilt = Isometry3::from_parts(Translation3::identity(), rot_x(tilt_rad));
+        CameraModel {
+            base_from_optical: self.base_from_optical * shift * tilt,
+            ..self.clone()
+        }
     }
 
     /// Pixel coordinates (u, v) and optical z (m) of a base-frame point; `None` behind the
@@ -149,6 +164,32 @@ mod tests {
         assert!((uv[0] - 320.0).abs() < 1e-9 && (uv[1] - 240.0).abs() < 1e-9);
         assert!((z - 1.0).abs() < 1e-12);
         assert!(cam.project([0.0, 0.0, 2.0]).is_none());
+    }
+
+    #[test]
+    fn moved_shifts_in_the_camera_frame_then_pitches_about_its_x() {
+        let pose = CameraModel::look_at([1.0, 0.0, 0.8], [0.4, 0.0, 0.0]);
+        let cam = CameraModel::d435(640, 480, 30.0, pose).unwrap();
+        assert_eq!(cam.moved([0.0; 3], 0.0), cam);
+        let tilt = 10f64.to_radians();
+        let moved = cam.moved([0.1, -0.02, 0.03], tilt);
+        // The optical centre moves along the old camera axes, by the shift's length.
+        let (r, t) = (pose.rotation, pose.translation.vector);
+        let centre = moved.base_from_optical.translation.vector;
+        let want = t + r * Vector3::new(0.1, -0.02, 0.03);
+        assert!((centre - want).norm() < 1e-12, "{centre:?} vs {want:?}");
+        // The pitch keeps x (right) and turns the view axis by the tilt towards image up.
+        let m = moved.base_from_optical.rotation;
+        assert!((m * Vector3::x() - r * Vector3::x()).norm() < 1e-12);
+        let (z_old, z_new) = (r * Vector3::z(), m * Vector3::z());
+        assert!((z_old.angle(&z_new) - tilt).abs() < 1e-12);
+        assert!(
+            z_new.dot(&(r * -Vector3::y())) > 0.0,
+            "positive tilt looks up"
+        );
+        assert_eq!(moved.intrinsics, cam.intrinsics);
+        assert!(moved.validate().is_ok());
+        assert!(cam.moved([f64::NAN, 0.0, 0.0], 0.0).validate().is_err());
     }
 
     #[test]

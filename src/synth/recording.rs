@@ -28,7 +28,7 @@ use super::fault::Fault;
 use super::layout::Layout;
 use super::record::{PipelinedRecorder, Recorder, RecorderOptions};
 use super::render::{DepthNoise, RenderConfig, RenderError, Renderer, RgbdFrame};
-use super::run::{GENERATOR_VERSION, RunConfig, Simulation, simulate};
+use super::run::{CameraSettings, GENERATOR_VERSION, RunConfig, Simulation, simulate};
 use super::scene::{ArmView, BrickView, FrameScene, Glare, GripperView, Plate, Table, Workspace};
 
 /// Frames rendered per batch.
@@ -165,6 +165,15 @@ pub fn camera(
     )
 }
 
+/// The camera of a run: [`camera`] at the settings' size and rate, moved by their shift and
+/// tilt (none by default). Its pose is what `/tf_static` records and what the renderer draws.
+pub fn run_camera(layout: &Layout, settings: &CameraSettings) -> Result<CameraModel, SynthError> {
+    let cam = camera(layout, settings.width, settings.height, settings.rate_hz)?
+        .moved(settings.shift_m, settings.tilt_rad);
+    cam.validate().map_err(RenderError::from)?;
+    Ok(cam)
+}
+
 /// The scene of one frame: every brick where it is, the arm, the gripper, any glare.
 fn frame_scene(
     frame: &FrameRow,
@@ -297,6 +306,19 @@ fn gt_bricks(frame: &FrameRow, spec: &TargetSpec) -> BrickStateArray {
     }
 }
 
+/// The metadata's `camera`: `WxH@RHz`, followed by ` shift X Y Z m tilt D deg` when the
+/// camera is moved (shift in its optical frame, tilt in degrees to 3 decimals); no commas, so
+/// that `inspect`'s `key=value, ...` line stays readable.
+fn camera_metadata(c: &CameraSettings) -> String {
+    let mut text = format!("{}x{}@{}Hz", c.width, c.height, c.rate_hz);
+    if c.is_moved() {
+        let [x, y, z] = c.shift_m;
+        let tilt_deg = (c.tilt_rad.to_degrees() * 1000.0).round() / 1000.0;
+        text.push_str(&format!(" shift {x} {y} {z} m tilt {tilt_deg} deg"));
+    }
+    text
+}
+
 /// The `duplo` metadata record.
 fn metadata(config: &RunConfig, sim: &Simulation) -> BTreeMap<String, String> {
     let faults: Vec<String> = sim.faults.iter().map(Fault::to_string).collect();
@@ -315,10 +337,7 @@ fn metadata(config: &RunConfig, sim: &Simulation) -> BTreeMap<String, String> {
         format!("duplo-batch synth {GENERATOR_VERSION}"),
     );
     let camera = if config.render {
-        format!(
-            "{}x{}@{}Hz",
-            config.camera.width, config.camera.height, config.camera.rate_hz
-        )
+        camera_metadata(&config.camera)
     } else {
         "none".to_string()
     };
@@ -420,12 +439,7 @@ pub fn write_recording(
     progress: &dyn Progress,
 ) -> Result<RunSummary, SynthError> {
     let t = &sim.timeline;
-    let cam = camera(
-        &sim.layout,
-        config.camera.width,
-        config.camera.height,
-        config.camera.rate_hz,
-    )?;
+    let cam = run_camera(&sim.layout, &config.camera)?;
     let ws = workspace(&sim.layout);
     let render_cfg = RenderConfig {
         specular: config.camera.specular,

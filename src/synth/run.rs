@@ -34,9 +34,23 @@ pub struct CameraSettings {
     pub rate_hz: f64,
     pub specular: bool,
     pub depth_noise: bool,
+    /// The camera moved from its fixed placement along its own optical axes (m; x right,
+    /// y down, z forward), a perturbation for testing perception: see
+    /// [`super::camera::CameraModel::moved`].
+    pub shift_m: [f64; 3],
+    /// Then pitched about its own x axis (rad; positive turns the view up).
+    pub tilt_rad: f64,
+}
+
+impl CameraSettings {
+    /// Whether the camera is moved or tilted from its fixed placement.
+    pub fn is_moved(&self) -> bool {
+        self.shift_m != [0.0; 3] || self.tilt_rad != 0.0
+    }
 }
 
 impl Default for CameraSettings {
+    /// 640x480 at 15 Hz, specular, default depth noise, at the fixed placement.
     fn default() -> Self {
         CameraSettings {
             width: 640,
@@ -44,6 +58,8 @@ impl Default for CameraSettings {
             rate_hz: 15.0,
             specular: true,
             depth_noise: true,
+            shift_m: [0.0; 3],
+            tilt_rad: 0.0,
         }
     }
 }
