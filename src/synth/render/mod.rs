@@ -150,6 +150,7 @@ pub struct Renderer {
     cfg: RenderConfig,
     optical_from_base: Isometry3<f64>,
     view: View,
+    /// The workspace drawn once; its `instance` is left empty (all 0, see [`Renderer::new`]).
     static_layer: Framebuffer,
 }
 
@@ -174,6 +175,10 @@ impl Renderer {
         let mut static_layer = Framebuffer::new(w, h, BACKGROUND_RGB);
         let triangles = mesh::workspace_triangles(ws, optical_from_base);
         raster::draw_triangles(&mut static_layer, &triangles, &view);
+        // Nothing static is a brick (`mesh::workspace_triangles`): the cached ids would be all
+        // 0, so the cache keeps none and each frame starts from zeros (writing them costs less
+        // than copying them).
+        static_layer.instance = Vec::new();
         Ok(Renderer {
             cam: cam.clone(),
             cfg: cfg.clone(),
@@ -200,6 +205,7 @@ impl Renderer {
         // result is the same in any order (opaque z-buffer); the sort only saves work.
         triangles.sort_by(|a, b| nearest_z(a).total_cmp(&nearest_z(b)));
         let mut fb = self.static_layer.clone();
+        fb.instance = vec![mesh::NO_INSTANCE; fb.width * fb.height];
         raster::draw_triangles(&mut fb, &triangles, &self.view);
         glare::composite_glare(&mut fb, &self.cam, &scene.glare);
         let mut rng = frame_rng(self.cfg.seed, frame_index);
