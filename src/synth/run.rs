@@ -19,7 +19,7 @@ use super::profile::MotionProfile;
 
 /// Version of the generator, recorded in the `duplo` metadata: bump it when the same inputs
 /// would give different bytes.
-pub const GENERATOR_VERSION: &str = "1";
+pub const GENERATOR_VERSION: &str = "2";
 /// Log time of the first message of every run: 2026-01-01T00:00:00Z (a fixed start keeps runs
 /// byte-identical).
 pub const DEFAULT_START_NS: i64 = 1_767_225_600_000_000_000;
