@@ -1,8 +1,10 @@
 //! From a simulated run to its MCAP recording: the workspace and camera the renderer draws,
 //! one scene per camera frame, and every topic of `model::names` written in log-time order —
 //! colour and aligned depth with their camera info, joint states, `/tf` (base → tool0 at the
-//! joint-state rate), `/tf_static`, `/assembly/event`, and the truth on `/gt/bricks` and
-//! `/gt/fault` — with the `target.yaml` attachment and the `duplo` metadata record.
+//! joint-state rate), `/tf_static`, `/assembly/event`, and the truth on `/gt/bricks`,
+//! `/gt/instances` (per rendered frame, `mono16`: the visible brick of every pixel, 0 none, k
+//! the k-th brick of `/gt/bricks`) and `/gt/fault` — with the `target.yaml` attachment and the
+//! `duplo` metadata record.
 //!
 //! Frames are rendered in batches on the rayon pool while the recorder compresses the previous
 //! batch, so memory holds a batch, not the run.
@@ -26,7 +28,7 @@ use super::fault::Fault;
 use super::layout::Layout;
 use super::record::{PipelinedRecorder, Recorder, RecorderOptions};
 use super::render::{DepthNoise, RenderConfig, RenderError, Renderer, RgbdFrame};
-use super::run::{GENERATOR_VERSION, RunConfig, Simulation, simulate};
+use super::run::{CameraSettings, GENERATOR_VERSION, RunConfig, Simulation, simulate};
 use super::scene::{ArmView, BrickView, FrameScene, Glare, GripperView, Plate, Table, Workspace};
 
 /// Frames rendered per batch.
@@ -163,6 +165,15 @@ pub fn camera(
     )
 }
 
+/// The camera of a run: [`camera`] at the settings' size and rate, moved by their shift and
+/// tilt (none by default). Its pose is what `/tf_static` records and what the renderer draws.
+pub fn run_camera(layout: &Layout, settings: &CameraSettings) -> Result<CameraModel, SynthError> {
+    let cam = camera(layout, settings.width, settings.height, settings.rate_hz)?
+        .moved(settings.shift_m, settings.tilt_rad);
+    cam.validate().map_err(RenderError::from)?;
+    Ok(cam)
+}
+
 /// The scene of one frame: every brick where it is, the arm, the gripper, any glare.
 fn frame_scene(
     frame: &FrameRow,
@@ -216,11 +227,33 @@ fn pose_of(p: &Isometry3<f64>) -> Pose {
     }
 }
 
-/// The colour and aligned-depth images of one rendered frame.
-fn rgbd_images(t_ns: i64, f: RgbdFrame) -> (Image, Image) {
-    let depth: Vec<u8> = f.depth_mm.iter().flat_map(|d| d.to_le_bytes()).collect();
-    (
-        Image {
+/// The images of one rendered frame, all stamped `t_ns` in the camera frame.
+struct FrameImages {
+    color: Image,
+    depth: Image,
+    /// `/gt/instances`.
+    instances: Image,
+}
+
+/// A little-endian 16-bit image (`16UC1` depth, `mono16` instance ids) of `f`'s size.
+fn u16_image(t_ns: i64, f: &RgbdFrame, encoding: &str, values: &[u16]) -> Image {
+    Image {
+        header: Header::new(t_ns, frames::CAMERA),
+        height: f.height,
+        width: f.width,
+        encoding: encoding.into(),
+        is_bigendian: false,
+        step: 2 * f.width,
+        data: values.iter().flat_map(|d| d.to_le_bytes()).collect(),
+    }
+}
+
+/// The colour, aligned-depth and instance images of one rendered frame.
+fn frame_images(t_ns: i64, f: RgbdFrame) -> FrameImages {
+    let depth = u16_image(t_ns, &f, "16UC1", &f.depth_mm);
+    let instances = u16_image(t_ns, &f, "mono16", &f.instance);
+    FrameImages {
+        color: Image {
             header: Header::new(t_ns, frames::CAMERA),
             height: f.height,
             width: f.width,
@@ -229,16 +262,9 @@ fn rgbd_images(t_ns: i64, f: RgbdFrame) -> (Image, Image) {
             step: 3 * f.width,
             data: f.rgb,
         },
-        Image {
-            header: Header::new(t_ns, frames::CAMERA),
-            height: f.height,
-            width: f.width,
-            encoding: "16UC1".into(),
-            is_bigendian: false,
-            step: 2 * f.width,
-            data: depth,
-        },
-    )
+        depth,
+        instances,
+    }
 }
 
 fn joint_state(row: &JointRow, prev: Option<&JointRow>, names: &[String]) -> JointState {
@@ -280,6 +306,19 @@ fn gt_bricks(frame: &FrameRow, spec: &TargetSpec) -> BrickStateArray {
     }
 }
 
+/// The metadata's `camera`: `WxH@RHz`, followed by ` shift X Y Z m tilt D deg` when the
+/// camera is moved (shift in its optical frame, tilt in degrees to 3 decimals); no commas, so
+/// that `inspect`'s `key=value, ...` line stays readable.
+fn camera_metadata(c: &CameraSettings) -> String {
+    let mut text = format!("{}x{}@{}Hz", c.width, c.height, c.rate_hz);
+    if c.is_moved() {
+        let [x, y, z] = c.shift_m;
+        let tilt_deg = (c.tilt_rad.to_degrees() * 1000.0).round() / 1000.0;
+        text.push_str(&format!(" shift {x} {y} {z} m tilt {tilt_deg} deg"));
+    }
+    text
+}
+
 /// The `duplo` metadata record.
 fn metadata(config: &RunConfig, sim: &Simulation) -> BTreeMap<String, String> {
     let faults: Vec<String> = sim.faults.iter().map(Fault::to_string).collect();
@@ -298,10 +337,7 @@ fn metadata(config: &RunConfig, sim: &Simulation) -> BTreeMap<String, String> {
         format!("duplo-batch synth {GENERATOR_VERSION}"),
     );
     let camera = if config.render {
-        format!(
-            "{}x{}@{}Hz",
-            config.camera.width, config.camera.height, config.camera.rate_hz
-        )
+        camera_metadata(&config.camera)
     } else {
         "none".to_string()
     };
@@ -336,6 +372,7 @@ fn qos_metadata() -> BTreeMap<String, BTreeMap<String, String>> {
         topics::TF_STATIC,
         topics::EVENT,
         topics::GT_BRICKS,
+        topics::GT_INSTANCES,
         topics::GT_FAULT,
     ];
     all.iter()
@@ -402,12 +439,7 @@ pub fn write_recording(
     progress: &dyn Progress,
 ) -> Result<RunSummary, SynthError> {
     let t = &sim.timeline;
-    let cam = camera(
-        &sim.layout,
-        config.camera.width,
-        config.camera.height,
-        config.camera.rate_hz,
-    )?;
+    let cam = run_camera(&sim.layout, &config.camera)?;
     let ws = workspace(&sim.layout);
     let render_cfg = RenderConfig {
         specular: config.camera.specular,
@@ -495,6 +527,7 @@ pub fn write_recording(
                 rec.write(topics::TF, t_ns, &tf)?;
             }
             Item::Frame(i) => {
+                let mut instances = None;
                 if let Some(renderer) = &renderer {
                     if rendered.is_empty() {
                         let end = (next_to_render + RENDER_BATCH).min(t.frames.len());
@@ -508,20 +541,24 @@ pub fn write_recording(
                     let Some(frame) = rendered.pop_front() else {
                         return Err(SynthError::Config(format!("frame {i} was not rendered")));
                     };
-                    let (color, depth) = rgbd_images(t_ns, frame);
+                    let images = frame_images(t_ns, frame);
                     let info = cam
                         .intrinsics
                         .camera_info(Header::new(t_ns, frames::CAMERA));
-                    rec.write(topics::COLOR, t_ns, &color)?;
+                    rec.write(topics::COLOR, t_ns, &images.color)?;
                     rec.write(topics::COLOR_INFO, t_ns, &info)?;
-                    rec.write(topics::DEPTH, t_ns, &depth)?;
+                    rec.write(topics::DEPTH, t_ns, &images.depth)?;
                     rec.write(topics::DEPTH_INFO, t_ns, &info)?;
+                    instances = Some(images.instances);
                 }
                 rec.write(
                     topics::GT_BRICKS,
                     t_ns,
                     &gt_bricks(&t.frames[i], &config.spec),
                 )?;
+                if let Some(instances) = &instances {
+                    rec.write(topics::GT_INSTANCES, t_ns, instances)?;
+                }
                 progress.advance(1);
             }
             Item::Event(i) => rec.write(topics::EVENT, t_ns, &t.events[i])?,
