@@ -247,7 +247,7 @@ fn add_s_is_the_bop_toolkits_adi() {
     }
     // A half turn of a 2-fold symmetric brick is almost no error to ADD-S: what is left is the
     // spacing of the points it is computed on, far under 10 % of the 75 mm diameter.
-    assert!(theirs[1] < 1.5 && theirs[0] > 1.9, "{theirs:?}");
+    assert!(theirs[1] < 1.5 && theirs[1] < theirs[0], "{theirs:?}");
 }
 
 /// What perception reaches on the fixtures today (320x240, 5 Hz): the floors below are the

@@ -693,7 +693,8 @@ fn region_name(plates: &[(String, Isometry3<f64>)], base_pose: Option<&Isometry3
 /// grazing-angle dropout).
 fn occluded_outline_fraction(region: &Region, cloud: &Cloud) -> f64 {
     let (w, h) = (cloud.width as i64, cloud.height as i64);
-    let inside: std::collections::HashSet<u32> = region.pixels.iter().copied().collect();
+    // Region pixels are ascending (segment's contract): membership by binary search.
+    let inside = |j: u32| region.pixels.binary_search(&j).is_ok();
     let (mut outline, mut occluded) = (0usize, 0usize);
     for &i in &region.pixels {
         let (u, v) = (i64::from(i) % w, i64::from(i) / w);
@@ -708,7 +709,7 @@ fn occluded_outline_fraction(region: &Region, cloud: &Cloud) -> f64 {
                 continue;
             }
             let j = (nv * w + nu) as u32;
-            if inside.contains(&j) {
+            if inside(j) {
                 continue;
             }
             edge = true;

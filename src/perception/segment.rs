@@ -307,6 +307,50 @@ pub fn components(
     out
 }
 
+/// The connected components (4-neighbour) of the pixel set `pixels` (ascending indices), each
+/// ascending; the work is in the set's size, not the image's.
+pub fn components_within(width: usize, height: usize, pixels: &[u32]) -> Vec<Vec<u32>> {
+    let member = |i: usize| pixels.binary_search(&(i as u32)).is_ok();
+    let mut seen: Vec<u32> = Vec::new();
+    let mut out = Vec::new();
+    let mut stack = Vec::new();
+    for &seed in pixels {
+        if seen.binary_search(&seed).is_ok() {
+            continue;
+        }
+        let mut comp = vec![seed];
+        let mut local = std::collections::BTreeSet::from([seed]);
+        stack.push(seed as usize);
+        while let Some(i) = stack.pop() {
+            let (u, v) = (i % width, i / width);
+            let mut neighbours = [None; 4];
+            if u > 0 {
+                neighbours[0] = Some(i - 1);
+            }
+            if u + 1 < width {
+                neighbours[1] = Some(i + 1);
+            }
+            if v > 0 {
+                neighbours[2] = Some(i - width);
+            }
+            if v + 1 < height {
+                neighbours[3] = Some(i + width);
+            }
+            for j in neighbours.into_iter().flatten() {
+                if member(j) && local.insert(j as u32) {
+                    comp.push(j as u32);
+                    stack.push(j);
+                }
+            }
+        }
+        comp.sort_unstable();
+        seen.extend(&comp);
+        seen.sort_unstable();
+        out.push(comp);
+    }
+    out
+}
+
 /// How far (m) below a top face's nominal height its pixels may lie (a tilted brick's low
 /// edge), and how far above (studs and a seat gap).
 const TOP_BELOW_M: f64 = 0.005;
@@ -362,14 +406,7 @@ pub fn split_layers(
             ..r.clone()
         });
         if below.len() >= options.min_pixels {
-            let w = cloud.width as usize;
-            let set: std::collections::HashSet<u32> = below.iter().copied().collect();
-            for pixels in components(
-                w,
-                cloud.height as usize,
-                |i| set.contains(&(i as u32)),
-                |_, _| true,
-            ) {
+            for pixels in components_within(cloud.width as usize, cloud.height as usize, &below) {
                 if pixels.len() >= options.min_pixels {
                     pending.push(Region {
                         pixels,
