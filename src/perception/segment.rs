@@ -382,7 +382,8 @@ pub fn split_layers(
         let h_top = hs[(hs.len() * 95 / 100).min(hs.len() - 1)];
         let layer = layer_of_top(h_top, options.layer_m, stud_m);
         let face = f64::from(layer + 1) * options.layer_m;
-        let floor = f64::from(layer) * options.layer_m + 0.002;
+        // The brick below reaches up to its studs; what is higher belongs to this one.
+        let floor = f64::from(layer) * options.layer_m + stud_m + 0.001;
         let (mut mine, mut below) = (Vec::new(), Vec::new());
         for &i in &r.pixels {
             let h = f64::from(heights.h[i as usize]);
@@ -419,3 +420,4 @@ pub fn split_layers(
     }
     out
 }
+
