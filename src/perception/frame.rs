@@ -37,6 +37,8 @@ pub const SUPPORT_MAX_LAYERS: f64 = 0.8;
 /// Share of a region's outline with something nearer (or the image border)
 /// beside it above which its footprint may be cut.
 pub const TRUNCATED_OUTLINE: f64 = 0.12;
+/// Height step (m) beyond a region's outline that marks a brick standing on it.
+pub const COVER_STEP_M: f32 = 0.003;
 /// Points of a region used by ICP at most (every k-th, in pixel order).
 const MAX_ICP_POINTS: usize = 600;
 
@@ -343,8 +345,9 @@ impl GeometricDetector {
             region,
             cloud.width,
         ) != GripperRelation::Free;
-        let truncated =
-            near_gripper || occluded_outline_fraction(region, cloud) > TRUNCATED_OUTLINE;
+        let truncated = near_gripper
+            || occluded_outline_fraction(region, cloud, heights, self.layer_m, STUD_HEIGHT_M)
+                > TRUNCATED_OUTLINE;
         let largest = self
             .types
             .iter()
@@ -688,14 +691,22 @@ fn region_name(plates: &[(String, Isometry3<f64>)], base_pose: Option<&Isometry3
 }
 
 /// The share of `region`'s outline pixels with a neighbour outside the region that is nearer
-/// the camera by more than 15 mm or lies off the image. A neighbour without depth does not
+/// the camera by more than 15 mm, or lies off the image, or two to four pixels out stands more
+/// than [`COVER_STEP_M`] above the region's stud tops (a brick on top of it covers part of it). A neighbour without depth does not
 /// count: depth cameras lose pixels along every edge (the D435's invalid band, synth's
 /// grazing-angle dropout).
-fn occluded_outline_fraction(region: &Region, cloud: &Cloud) -> f64 {
+fn occluded_outline_fraction(
+    region: &Region,
+    cloud: &Cloud,
+    heights: &Heights,
+    layer_m: f64,
+    stud_m: f64,
+) -> f64 {
     let (w, h) = (cloud.width as i64, cloud.height as i64);
     // Region pixels are ascending (segment's contract): membership by binary search.
     let inside = |j: u32| region.pixels.binary_search(&j).is_ok();
     let (mut outline, mut occluded) = (0usize, 0usize);
+    let cover_above = (f64::from(region.layer + 1) * layer_m + stud_m) as f32 + COVER_STEP_M;
     for &i in &region.pixels {
         let (u, v) = (i64::from(i) % w, i64::from(i) / w);
         let z = cloud.points[i as usize][2];
@@ -716,6 +727,18 @@ fn occluded_outline_fraction(region: &Region, cloud: &Cloud) -> f64 {
             let zn = cloud.points[j as usize][2];
             if zn.is_finite() && zn < z - 0.015 {
                 hidden = true;
+            }
+            // A brick standing on this one: a few pixels out, the surface is above its studs.
+            for step in 2..=4 {
+                let (fu, fv) = (u + step * du, v + step * dv);
+                if fu < 0 || fv < 0 || fu >= w || fv >= h {
+                    break;
+                }
+                let k = (fv * w + fu) as u32;
+                let hk = heights.h[k as usize];
+                if !inside(k) && hk.is_finite() && hk > cover_above {
+                    hidden = true;
+                }
             }
         }
         outline += usize::from(edge);

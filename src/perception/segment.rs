@@ -420,4 +420,3 @@ pub fn split_layers(
     }
     out
 }
-
