@@ -37,6 +37,9 @@ pub const SUPPORT_MAX_LAYERS: f64 = 0.8;
 /// Share of a region's outline with something nearer (or the image border)
 /// beside it above which its footprint may be cut.
 pub const TRUNCATED_OUTLINE: f64 = 0.12;
+/// [`TRUNCATED_OUTLINE`] for a region beside the gripper, whose fingers and pads hide it at
+/// depths close to its own.
+pub const TRUNCATED_OUTLINE_NEAR_GRIPPER: f64 = 0.02;
 /// Height step (m) beyond a region's outline that marks a brick standing on it.
 pub const COVER_STEP_M: f32 = 0.003;
 /// Points of a region used by ICP at most (every k-th, in pixel order).
@@ -339,15 +342,22 @@ impl GeometricDetector {
             self.settings.box_size_tolerance_m,
         )
         .ok_or(Rejection::NoCatalogType)?;
+        // Between the fingers: the fingers hide part of it at its own depth.
+        let top_centre = top.iter().sum::<Vector3<f64>>() / top.len() as f64;
+        let between_fingers = frame.tcp_in_camera.is_some_and(|tcp| {
+            (tcp.translation.vector - top_centre).norm() <= HELD_RADIUS_M + self.layer_m / 2.0
+        });
+        // Beside the gripper, less of its outline need be hidden to doubt it.
         let near_gripper = gripper_relation(
             frame,
             &Isometry3::translation(0.0, 0.0, -1.0),
             region,
             cloud.width,
         ) != GripperRelation::Free;
-        let truncated = near_gripper
-            || occluded_outline_fraction(region, cloud, heights, self.layer_m, STUD_HEIGHT_M)
-                > TRUNCATED_OUTLINE;
+        let hidden = occluded_outline_fraction(region, cloud, heights, self.layer_m, STUD_HEIGHT_M);
+        let truncated = between_fingers
+            || hidden > TRUNCATED_OUTLINE
+            || (near_gripper && hidden > TRUNCATED_OUTLINE_NEAR_GRIPPER);
         let largest = self
             .types
             .iter()
