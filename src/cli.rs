@@ -381,6 +381,8 @@ pub struct PerceiveArgs {
     #[arg(long, value_name = "NAME", requires = "evaluate", value_parser = perturbation)]
     pub perturb: Option<crate::perception::perturb::Perturbation>,
     #[command(flatten)]
+    pub catalog: CatalogOpt,
+    #[command(flatten)]
     pub quiet: QuietOpt,
 }
 

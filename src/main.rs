@@ -129,7 +129,8 @@ fn cmd_perceive(args: &PerceiveArgs) -> Result<ExitCode, Failure> {
         debug_images: args.debug_images.clone(),
     };
     let bar = Bar::new(args.quiet.quiet, "frames");
-    let out = run_perceive(&recording, &pipeline, &name, &job, &bar)?;
+    let catalog = read_catalog(args.catalog.catalog.as_deref())?;
+    let out = run_perceive(&recording, &catalog, &pipeline, &name, &job, &bar)?;
     let s = &out.summary;
     if let Some(e) = &s.first_skip {
         eprintln!(

@@ -219,7 +219,14 @@ fn every_option_is_described_with_its_range_and_offered_only_where_used() {
     for sub in ["inspect", "plan", "structures", "catalog"] {
         assert!(!offers(sub, "quiet"), "{sub} offers --quiet");
     }
-    for sub in ["plan", "structures", "synth", "synth-campaign", "catalog"] {
+    for sub in [
+        "plan",
+        "structures",
+        "synth",
+        "synth-campaign",
+        "catalog",
+        "perceive",
+    ] {
         assert!(offers(sub, "catalog"), "{sub} lacks --catalog");
     }
     let out = run(&["inspect", "--catalog", "/nope", "x.mcap"]);

@@ -59,6 +59,7 @@ fn detection(
         pixels: 900,
         bbox: [10, 10, 40, 30],
         gripper,
+        partial: false,
         region: "pick_plate".to_string(),
     }
 }

@@ -140,12 +140,12 @@ pub fn choose_pipeline(
 /// Runs perception on `rec` and writes the tables (see the module doc).
 pub fn run_perceive(
     rec: &Recording,
+    catalog: &Catalog,
     pipeline: &Pipeline,
     pipeline_name: &str,
     job: &PerceiveJob,
     progress: &dyn Progress,
 ) -> Result<PerceiveOutcome, PerceiveError> {
-    let catalog = Catalog::embedded();
     let query = job
         .query
         .as_deref()
@@ -173,6 +173,7 @@ pub fn run_perceive(
     let mut evaluator = if job.evaluate {
         Some(super::evaluate::Evaluator::for_recording(
             rec,
+            catalog,
             pipeline,
             ctx.plates(),
         )?)

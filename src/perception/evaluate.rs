@@ -26,6 +26,9 @@ use crate::msg::duplo::BrickStateArray;
 
 /// Farthest (m) a detection may be from a true brick of its class and still be it.
 pub const MATCH_RADIUS_M: f64 = 0.02;
+/// Farthest (m) a partial view (between the fingers) may be from the true brick's centre: the
+/// part seen is up to half a 4-stud brick off it.
+pub const PARTIAL_MATCH_RADIUS_M: f64 = 0.035;
 /// Visible fraction from which a true brick counts for recall.
 pub const RECALL_MIN_VISIBLE: f64 = 0.7;
 /// Visible fraction under which a true brick cannot be matched at all (so a detection of it is
@@ -74,6 +77,8 @@ pub struct Evaluation {
     pub frames: u64,
     pub detections: u64,
     pub matched_detections: u64,
+    /// Matched detections that were partial views (colour right, type from tracks).
+    pub partial_matched: u64,
     pub true_visible: u64,
     pub true_visible_found: u64,
     pub errors: Vec<PoseError>,
@@ -101,6 +106,7 @@ pub struct EvaluationSummary {
     pub gapped: u64,
     pub gap_recall: f64,
     pub phantoms: u64,
+    pub partial_matched: u64,
 }
 
 impl Evaluation {
@@ -121,6 +127,7 @@ impl Evaluation {
             gapped: self.gapped,
             gap_recall: self.gap_recall(),
             phantoms: self.phantoms.values().sum(),
+            partial_matched: self.partial_matched,
         }
     }
 
@@ -162,6 +169,7 @@ impl Evaluation {
         self.frames += other.frames;
         self.detections += other.detections;
         self.matched_detections += other.matched_detections;
+        self.partial_matched += other.partial_matched;
         self.true_visible += other.true_visible;
         self.true_visible_found += other.true_visible_found;
         self.errors.extend(other.errors);
@@ -306,10 +314,17 @@ impl<'a> Evaluator<'a> {
                     !taken[*k]
                         && t.visible_fraction >= MATCH_MIN_VISIBLE
                         && t.color == d.color
-                        && t.brick_type == d.brick_type
+                        && (d.partial || t.brick_type == d.brick_type)
                 })
                 .map(|(k, t)| (k, distance(&d.camera_pose, &t.camera_pose)))
-                .filter(|(_, dist)| *dist <= MATCH_RADIUS_M)
+                .filter(|(_, dist)| {
+                    *dist
+                        <= if d.partial {
+                            PARTIAL_MATCH_RADIUS_M
+                        } else {
+                            MATCH_RADIUS_M
+                        }
+                })
                 .min_by(|a, b| a.1.total_cmp(&b.1));
             let Some((k, _)) = best else {
                 *e.phantoms
@@ -321,6 +336,11 @@ impl<'a> Evaluator<'a> {
             found[k] = true;
             e.matched_detections += 1;
             let t = &truth[k];
+            if d.partial {
+                // The pose of the part seen: no pose error, no tilt or gap verdict.
+                e.partial_matched += 1;
+                continue;
+            }
             if let Some(err) = self.pose_error(d, t) {
                 e.errors.push(err);
             }
@@ -425,14 +445,15 @@ pub enum EvaluateError {
     },
 }
 
-impl Evaluator<'static> {
+impl<'a> Evaluator<'a> {
     /// The evaluator of a recording: its `/gt/bricks`, and the assembly plate's top from the
     /// plates `perceive` found on TF.
     pub fn for_recording(
         rec: &crate::ingest::Recording,
+        catalog: &'a Catalog,
         pipeline: &crate::pipeline::Pipeline,
         plates: &[(String, Isometry3<f64>)],
-    ) -> Result<Evaluator<'static>, EvaluateError> {
+    ) -> Result<Evaluator<'a>, EvaluateError> {
         use crate::model::names::topics;
         let truth: Vec<BrickStateArray> =
             crate::sync::typed_series::<BrickStateArray>(rec, topics::GT_BRICKS)?
@@ -449,7 +470,7 @@ impl Evaluator<'static> {
             .iter()
             .find(|(n, _)| *n == pipeline.frames.assembly_plate)
             .map_or(0.0, |(_, p)| p.translation.vector.z);
-        Ok(Evaluator::new(Catalog::embedded(), truth, plate_top))
+        Ok(Evaluator::new(catalog, truth, plate_top))
     }
 }
 
@@ -461,7 +482,7 @@ pub fn evaluate_recording(
     options: &super::run::PerceiveOptions,
 ) -> Result<Evaluation, EvaluateError> {
     let ctx = super::run::Context::new(rec, pipeline)?;
-    let mut evaluator = Evaluator::for_recording(rec, pipeline, ctx.plates())?;
+    let mut evaluator = Evaluator::for_recording(rec, Catalog::embedded(), pipeline, ctx.plates())?;
     let range = super::plane::DepthRange {
         min_m: pipeline.perception.depth_min_m,
         max_m: pipeline.perception.depth_max_m,

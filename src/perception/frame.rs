@@ -364,7 +364,8 @@ impl GeometricDetector {
             .map(|t| t.studs[0] * t.studs[1])
             .max()
             .unwrap_or(0);
-        if truncated && fit.brick_type.studs[0] * fit.brick_type.studs[1] < largest {
+        let partial = truncated && fit.brick_type.studs[0] * fit.brick_type.studs[1] < largest;
+        if partial && !between_fingers {
             return Err(Rejection::Truncated);
         }
         let color = self.colors[usize::from(region.class)].clone();
@@ -394,7 +395,7 @@ impl GeometricDetector {
         }
         let order = yaw_symmetry_order(model.studs);
         let camera_pose = fold_yaw(&pose, frame.base_from_camera.as_ref(), order);
-        Ok(self.detection(
+        let mut d = self.detection(
             frame,
             cloud,
             heights,
@@ -405,7 +406,12 @@ impl GeometricDetector {
             model,
             camera_pose,
             quality,
-        ))
+        );
+        if partial {
+            d.partial = true;
+            d.brick_type.clear();
+        }
+        Ok(d)
     }
 
     #[allow(clippy::too_many_arguments)]
@@ -451,6 +457,7 @@ impl GeometricDetector {
             pixels: region.pixels.len() as u32,
             bbox: pixel_bbox(&region.pixels, cloud.width),
             gripper: gripper_relation(frame, &camera_pose, region, cloud.width),
+            partial: false,
             region: region_name(frame.plates, base_pose.as_ref()),
         }
     }

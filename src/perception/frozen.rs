@@ -288,6 +288,7 @@ mod tests {
             pixels: 100,
             bbox: [0, 0, 1, 1],
             gripper,
+            partial: false,
             region: "pick_plate".to_string(),
         };
         let detections = [

@@ -340,6 +340,7 @@ mod tests {
             pixels: 100,
             bbox: [0, 0, 10, 10],
             gripper: GripperRelation::Free,
+            partial: false,
             region: region.to_string(),
         }
     }

@@ -292,6 +292,8 @@ impl Tracker {
         for (&i, track) in tracked.iter().zip(assignment) {
             let index = match (track, detections[i].base_pose) {
                 (Some(t), _) => t,
+                // A partial view that joins no track starts none: it has no type to give one.
+                (None, _) if detections[i].partial => continue,
                 (None, Some(base)) => self.start_track(&detections[i], base, stamp_ns),
                 // Not reached: only detections with a base pose are in `tracked`.
                 (None, None) => continue,
@@ -300,6 +302,14 @@ impl Tracker {
             self.observe(index, &detections[i], stamp_ns, tcp.as_ref());
         }
         ids
+    }
+
+    /// The type of live track `track_id` (what a partial view of it is).
+    pub fn brick_type(&self, track_id: u64) -> Option<&str> {
+        self.tracks
+            .iter()
+            .find(|t| t.id == track_id)
+            .map(|t| t.brick_type.as_str())
     }
 
     /// The state of live track `track_id` at its last observation.
@@ -367,7 +377,9 @@ impl Tracker {
         track: &Track,
         tcp_in_base: Option<&Isometry3<f64>>,
     ) -> Option<f64> {
-        if detection.color != track.color || detection.brick_type != track.brick_type {
+        // A partial view (between the fingers) has no type of its own: its colour decides.
+        let same_type = detection.partial || detection.brick_type == track.brick_type;
+        if detection.color != track.color || !same_type {
             return None;
         }
         let position = detection.base_pose?.translation.vector;
