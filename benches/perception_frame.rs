@@ -66,6 +66,7 @@ impl Frame {
             tcp_in_camera: self.tcp_in_camera,
             flange_in_camera: self.flange_in_camera,
             plates,
+            plate_anchors: &[],
         }
     }
 }

@@ -106,14 +106,17 @@ fn a_query_keeps_only_its_bricks_and_frozen_answers_from_the_first_observation()
         "-o",
         out.to_str().unwrap(),
         "--query",
-        "yellow 2x2",
+        "yellow 2x2 on pick_plate",
         "--frozen",
         "--quiet",
     ]);
     assert!(o.status.success(), "{}", stderr(&o));
     let text = stdout(&o);
     assert_eq!(text.matches("frozen: ").count(), 1, "{text}");
-    assert!(text.contains("frozen: yellow brick_2x2 on "), "{text}");
+    assert!(
+        text.contains("frozen: yellow brick_2x2 on pick_plate"),
+        "{text}"
+    );
     let tables: BTreeMap<String, Value> = peer_json(
         "pyarrow",
         "peers/perception_tables.py",
@@ -256,10 +259,10 @@ fn add_s_is_the_bop_toolkits_adi() {
 #[test]
 fn perception_on_the_fixtures_holds_its_measured_accuracy() {
     for (name, pipe, precision, recall) in [
-        ("tier1-ur5-clean", "ur5-realsense", 0.85, 0.95),
-        ("tier2-panda-missed-grasp", "panda-sim", 0.83, 0.87),
-        ("tier3-ur5-tilt-insertion", "ur5-realsense", 0.94, 0.76),
-        ("tier3-panda-offcenter-offset", "panda-sim", 0.94, 0.92),
+        ("tier1-ur5-clean", "ur5-realsense", 0.98, 0.95),
+        ("tier2-panda-missed-grasp", "panda-sim", 0.95, 0.91),
+        ("tier3-ur5-tilt-insertion", "ur5-realsense", 0.96, 0.77),
+        ("tier3-panda-offcenter-offset", "panda-sim", 0.97, 0.94),
     ] {
         let rec = ingest::open(fixture(name), &OpenOptions::default()).unwrap();
         let pipeline = Pipeline::embedded(pipe).unwrap();

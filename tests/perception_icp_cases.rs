@@ -40,6 +40,7 @@ fn each_detection_has_the_icp_case_that_register_repeats() {
             tcp_in_camera: None,
             flange_in_camera: None,
             plates: ctx.plates(),
+            plate_anchors: ctx.anchors(),
         };
         let plain = det.detect(&input).unwrap();
         let (traced, cases) = det.detect_with_icp_cases(&input).unwrap();

@@ -58,6 +58,9 @@ pub struct TrueBrick {
     pub held: bool,
     /// Pressed into (or resting on) the assembly.
     pub on_assembly: bool,
+    /// The plate it stands on by the truth's own account (`attached_to`): `assembly_plate`
+    /// for the assembly, `pick_plate` for the pick area, empty otherwise.
+    pub region: &'static str,
 }
 
 /// A matched pair's errors.
@@ -79,6 +82,9 @@ pub struct Evaluation {
     pub matched_detections: u64,
     /// Matched detections that were partial views (colour right, type from tracks).
     pub partial_matched: u64,
+    /// Matched detections of bricks on a plate, and those whose region names that plate.
+    pub regions_known: u64,
+    pub regions_right: u64,
     pub true_visible: u64,
     pub true_visible_found: u64,
     pub errors: Vec<PoseError>,
@@ -107,6 +113,8 @@ pub struct EvaluationSummary {
     pub gap_recall: f64,
     pub phantoms: u64,
     pub partial_matched: u64,
+    /// Share of matched detections on a plate whose region names the right plate.
+    pub region_accuracy: f64,
 }
 
 impl Evaluation {
@@ -128,6 +136,7 @@ impl Evaluation {
             gap_recall: self.gap_recall(),
             phantoms: self.phantoms.values().sum(),
             partial_matched: self.partial_matched,
+            region_accuracy: ratio(self.regions_right, self.regions_known),
         }
     }
 
@@ -170,6 +179,8 @@ impl Evaluation {
         self.detections += other.detections;
         self.matched_detections += other.matched_detections;
         self.partial_matched += other.partial_matched;
+        self.regions_known += other.regions_known;
+        self.regions_right += other.regions_right;
         self.true_visible += other.true_visible;
         self.true_visible_found += other.true_visible_found;
         self.errors.extend(other.errors);
@@ -290,6 +301,11 @@ impl<'a> Evaluator<'a> {
                 seat_gap_m,
                 held: b.attached_to == crate::msg::duplo::BrickState::ATTACHED_GRIPPER,
                 on_assembly: b.attached_to == crate::msg::duplo::BrickState::ATTACHED_ASSEMBLY,
+                region: match b.attached_to.as_str() {
+                    crate::msg::duplo::BrickState::ATTACHED_ASSEMBLY => "assembly_plate",
+                    crate::msg::duplo::BrickState::ATTACHED_PICK => "pick_plate",
+                    _ => "",
+                },
             });
         }
         Some(out)
@@ -343,6 +359,10 @@ impl<'a> Evaluator<'a> {
             }
             if let Some(err) = self.pose_error(d, t) {
                 e.errors.push(err);
+            }
+            if !t.region.is_empty() {
+                e.regions_known += 1;
+                e.regions_right += u64::from(d.region == t.region);
             }
             if t.tilt_deg >= TILT_TRUE_DEG {
                 e.tilted += 1;

@@ -60,6 +60,8 @@ pub struct FrameInput<'a> {
     pub flange_in_camera: Option<Isometry3<f64>>,
     /// Plate frames (name, pose in base) that name a detection's region.
     pub plates: &'a [(String, Isometry3<f64>)],
+    /// A point on each plate in the base frame (see [`super::run::plate_anchors`]).
+    pub plate_anchors: &'a [(String, Vector3<f64>)],
 }
 
 /// Why a region was not reported as a brick.
@@ -289,6 +291,21 @@ impl GeometricDetector {
                     out.detections.push(d);
                 }
                 Err(why) => out.rejected.push((why, region.pixels.len() as u32)),
+            }
+        }
+        if let Some(base_from_camera) = frame.base_from_camera {
+            let plates = plate_extents(
+                &cloud,
+                &heights,
+                &base_from_camera,
+                frame.plates,
+                frame.plate_anchors,
+                self.settings.plane_inlier_m,
+            );
+            for d in &mut out.detections {
+                if let Some(base) = d.base_pose {
+                    d.region = region_of(&plates, &base);
+                }
             }
         }
         Ok(out)
@@ -690,7 +707,8 @@ fn gripper_relation(
 }
 
 /// The plate whose frame origin is nearest (within [`REGION_RADIUS_M`] in the table plane), or
-/// `table`; empty without a base pose.
+/// `table`; empty without a base pose. The first guess, before [`region_of`] looks at the
+/// plates the frame shows.
 fn region_name(plates: &[(String, Isometry3<f64>)], base_pose: Option<&Isometry3<f64>>) -> String {
     let Some(pose) = base_pose else {
         return String::new();
@@ -705,6 +723,117 @@ fn region_name(plates: &[(String, Isometry3<f64>)], base_pose: Option<&Isometry3
         .filter(|(_, d)| *d <= REGION_RADIUS_M)
         .min_by(|a, b| a.1.total_cmp(&b.1))
         .map_or_else(|| "table".to_string(), |(n, _)| n.clone())
+}
+
+/// A plate seen in the frame: its TF frame and the extent of its top's pixels in that frame.
+#[derive(Debug, Clone)]
+struct PlateExtent {
+    name: String,
+    plate_from_base: Isometry3<f64>,
+    /// x min, y min, x max, y max in the plate frame (m).
+    extent: [f64; 4],
+}
+
+/// How far (m) outside a plate's seen extent its anchor may be and the plate still be that
+/// anchor's (an origin at the plate's corner lies on its edge).
+const PLATE_ORIGIN_MARGIN_M: f64 = 0.02;
+/// How far (m) outside a plate's seen extent a brick may stand and still be on it (its
+/// footprint's edge hides the plate under it).
+const ON_PLATE_MARGIN_M: f64 = 0.02;
+
+/// The plates of the frame: connected pixels on a support plane above the lowest (a plate
+/// top). Each is named by the plate whose anchor (a point known to be on it) lies within its
+/// extent, measured in that plate's frame, the assembly plate's first; one name per plate.
+fn plate_extents(
+    cloud: &Cloud,
+    heights: &Heights,
+    base_from_camera: &Isometry3<f64>,
+    plates: &[(String, Isometry3<f64>)],
+    anchors: &[(String, Vector3<f64>)],
+    inlier_m: f64,
+) -> Vec<PlateExtent> {
+    let lowest = heights.levels.first().copied().unwrap_or(0.0);
+    let on_plate = |i: usize| {
+        let k = usize::from(heights.support[i]);
+        heights.levels.get(k).is_some_and(|l| l - lowest > 0.003)
+            && heights.h[i].is_finite()
+            && f64::from(heights.h[i]).abs() <= inlier_m
+    };
+    let (w, h) = (cloud.width as usize, cloud.height as usize);
+    let min_pixels = (w * h) / 400;
+    let comps: Vec<Vec<Vector3<f64>>> = super::segment::components(w, h, on_plate, |_, _| true)
+        .into_iter()
+        .filter(|c| c.len() >= min_pixels)
+        .map(|comp| {
+            comp.iter()
+                .step_by(4)
+                .filter_map(|&i| cloud.point(i as usize))
+                .map(|p| (base_from_camera * Point3::from(p)).coords)
+                .collect()
+        })
+        .collect();
+    let mut taken = vec![false; comps.len()];
+    let mut out = Vec::new();
+    for (name, base_from_plate) in plates {
+        let Some((_, anchor)) = anchors.iter().find(|(n, _)| n == name) else {
+            continue;
+        };
+        let plate_from_base = base_from_plate.inverse();
+        let a = plate_from_base * Point3::from(*anchor);
+        let found = comps.iter().enumerate().find_map(|(k, pts)| {
+            if taken[k] {
+                return None;
+            }
+            let local: Vec<Vector3<f64>> = pts
+                .iter()
+                .map(|p| (plate_from_base * Point3::from(*p)).coords)
+                .collect();
+            let e = extent_of(&local);
+            let m = PLATE_ORIGIN_MARGIN_M;
+            let inside = a.x >= e[0] - m && a.y >= e[1] - m && a.x <= e[2] + m && a.y <= e[3] + m;
+            inside.then_some((k, e))
+        });
+        if let Some((k, extent)) = found {
+            taken[k] = true;
+            out.push(PlateExtent {
+                name: name.clone(),
+                plate_from_base,
+                extent,
+            });
+        }
+    }
+    out
+}
+
+fn extent_of(points: &[Vector3<f64>]) -> [f64; 4] {
+    let mut e = [
+        f64::INFINITY,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::NEG_INFINITY,
+    ];
+    for p in points {
+        e[0] = e[0].min(p.x);
+        e[1] = e[1].min(p.y);
+        e[2] = e[2].max(p.x);
+        e[3] = e[3].max(p.y);
+    }
+    e
+}
+
+/// The seen plate a brick stands on (its centre within the plate's extent), or `table`.
+fn region_of(plates: &[PlateExtent], base_pose: &Isometry3<f64>) -> String {
+    let p = base_pose.translation.vector;
+    plates
+        .iter()
+        .find(|pl| {
+            let q = pl.plate_from_base * Point3::from(p);
+            q.x >= pl.extent[0] - ON_PLATE_MARGIN_M
+                && q.y >= pl.extent[1] - ON_PLATE_MARGIN_M
+                && q.x <= pl.extent[2] + ON_PLATE_MARGIN_M
+                && q.y <= pl.extent[3] + ON_PLATE_MARGIN_M
+        })
+        .map_or_else(|| "table".to_string(), |pl| pl.name.clone())
 }
 
 /// The share of `region`'s outline pixels with a neighbour outside the region that is nearer

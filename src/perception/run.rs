@@ -118,6 +118,7 @@ pub struct Context<'a> {
     pub tf: TfBuffer,
     pub rgbd: RgbdIndex,
     plates: Vec<(String, Isometry3<f64>)>,
+    anchors: Vec<(String, nalgebra::Vector3<f64>)>,
 }
 
 impl<'a> Context<'a> {
@@ -133,20 +134,27 @@ impl<'a> Context<'a> {
             });
         }
         let f = &pipeline.frames;
-        let plates = [&f.assembly_plate, &f.pick_plate]
+        let plates: Vec<(String, Isometry3<f64>)> = [&f.assembly_plate, &f.pick_plate]
             .into_iter()
             .filter_map(|name| {
                 let t = rec.start_ns().unwrap_or(0);
                 tf.lookup(&f.base, name, t).ok().map(|p| (name.clone(), p))
             })
             .collect();
+        let anchors = plate_anchors(rec, &plates, &f.assembly_plate);
         Ok(Context {
             rec,
             pipeline,
             tf,
             rgbd,
             plates,
+            anchors,
         })
+    }
+
+    /// A point in the base frame known to lie on each plate (see [`plate_anchors`]).
+    pub fn anchors(&self) -> &[(String, nalgebra::Vector3<f64>)] {
+        &self.anchors
     }
 
     /// The plates found on TF (name, pose in base).
@@ -161,6 +169,7 @@ struct Shared<'c> {
     pipeline: &'c Pipeline,
     tf: &'c TfBuffer,
     plates: &'c [(String, Isometry3<f64>)],
+    anchors: &'c [(String, nalgebra::Vector3<f64>)],
 }
 
 impl Shared<'_> {
@@ -197,6 +206,7 @@ impl Shared<'_> {
             tcp_in_camera: in_camera(tcp_in_base),
             flange_in_camera: in_camera(flange_in_base),
             plates: self.plates,
+            plate_anchors: self.anchors,
         };
         let found = detector
             .detect(&input)
@@ -216,6 +226,43 @@ impl Shared<'_> {
             rejected: found.rejected,
         })
     }
+}
+
+/// A point on each plate, in the base frame: for the assembly plate the centre of the target
+/// spec's footprints (the `target.yaml` attachment, in that plate's frame), for the others (and
+/// without a spec) the plate frame's origin. A plate frame's origin need not lie on its plate
+/// (synth's assembly frame is the spec's, whose origin may be off the plate).
+pub fn plate_anchors(
+    rec: &Recording,
+    plates: &[(String, Isometry3<f64>)],
+    assembly: &str,
+) -> Vec<(String, nalgebra::Vector3<f64>)> {
+    let catalog = crate::model::Catalog::embedded();
+    let spec = rec
+        .attachments()
+        .iter()
+        .find(|a| a.name == "target.yaml")
+        .and_then(|a| std::str::from_utf8(&a.data).ok())
+        .and_then(|text| crate::model::TargetSpec::from_yaml(text, catalog).ok());
+    plates
+        .iter()
+        .map(|(name, base_from_plate)| {
+            let local = match (&spec, name == assembly) {
+                (Some(spec), true) if !spec.bricks.is_empty() => {
+                    let n = spec.bricks.len() as f64;
+                    let (mut x, mut y) = (0.0, 0.0);
+                    for b in &spec.bricks {
+                        let c = b.footprint.centre_doubled();
+                        x += spec.lattice_origin_m[0] + c[0] as f64 * 0.5 * spec.stud_pitch_m;
+                        y += spec.lattice_origin_m[1] + c[1] as f64 * 0.5 * spec.stud_pitch_m;
+                    }
+                    nalgebra::Point3::new(x / n, y / n, 0.0)
+                }
+                _ => nalgebra::Point3::origin(),
+            };
+            (name.clone(), (base_from_plate * local).coords)
+        })
+        .collect()
 }
 
 /// Runs `detector` on the frames `options` selects and hands each perceived frame, with its
@@ -243,6 +290,7 @@ pub fn perceive<E: From<PerceptionError> + From<SyncError>>(
         pipeline: ctx.pipeline,
         tf: &ctx.tf,
         plates: &ctx.plates,
+        anchors: &ctx.anchors,
     };
     let mut batch: Vec<(u64, RgbdPair, RgbdFrame)> = Vec::with_capacity(options.batch.max(1));
     let mut flush = |batch: &mut Vec<(u64, RgbdPair, RgbdFrame)>,
