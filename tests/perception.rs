@@ -283,3 +283,53 @@ fn perception_on_the_fixtures_holds_its_measured_accuracy() {
         );
     }
 }
+
+#[test]
+fn evaluate_prints_the_figures_and_fused_tracks_are_within_a_millimetre_and_a_degree() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = run(&[
+        "perceive",
+        &fixture("tier3-panda-offcenter-offset"),
+        "-o",
+        dir.path().to_str().unwrap(),
+        "--evaluate",
+        "--quiet",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = stdout(&o);
+    let line = text
+        .lines()
+        .find_map(|l| l.strip_prefix("evaluation "))
+        .unwrap();
+    let e: Value = serde_json::from_str(line).unwrap();
+    assert!(e["track_windows"].as_u64().unwrap() > 20, "{e}");
+    assert!(
+        e["track_median_translation_mm"].as_f64().unwrap() <= 1.0,
+        "{e}"
+    );
+    assert!(
+        e["track_median_rotation_deg"].as_f64().unwrap() <= 1.0,
+        "{e}"
+    );
+    assert!(e["precision"].as_f64().unwrap() >= 0.97, "{e}");
+    assert!(e["tilt_recall"].as_f64().unwrap() >= 0.95, "{e}");
+    // The same run with a perturbation still holds: JPEG at quality 80.
+    let o = run(&[
+        "perceive",
+        &fixture("tier3-panda-offcenter-offset"),
+        "-o",
+        dir.path().to_str().unwrap(),
+        "--evaluate",
+        "--perturb",
+        "jpeg80",
+        "--quiet",
+    ]);
+    let text = stdout(&o);
+    let line = text
+        .lines()
+        .find_map(|l| l.strip_prefix("evaluation "))
+        .unwrap();
+    let j: Value = serde_json::from_str(line).unwrap();
+    assert!(j["precision"].as_f64().unwrap() >= 0.95, "{j}");
+    assert!(j["recall"].as_f64().unwrap() >= 0.9, "{j}");
+}

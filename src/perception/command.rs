@@ -211,6 +211,9 @@ pub fn run_perceive(
             tables.frame(frame.stamp_ns, frame.frame_index, &rows, &rejected)?;
             let closed = tracker.drain_closed();
             tables.tracks(&closed)?;
+            if let Some(ev) = evaluator.as_mut() {
+                ev.track_windows(&closed);
+            }
             if job.frozen {
                 drained.extend(closed);
             }
@@ -230,6 +233,9 @@ pub fn run_perceive(
     let picks = tracker.picks().to_vec();
     let rest = tracker.finish();
     tables.tracks(&rest)?;
+    if let Some(ev) = evaluator.as_mut() {
+        ev.track_windows(&rest);
+    }
     let frozen_answer = match (&query, job.frozen) {
         (Some(q), true) => {
             let options = FrozenOptions::from_settings(&pipeline.perception, catalog);

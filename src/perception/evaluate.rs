@@ -94,6 +94,11 @@ pub struct Evaluation {
     pub gapped_found: u64,
     /// Detections matching no true brick, by (colour, type).
     pub phantoms: HashMap<(String, String), u64>,
+    /// Fused track windows (not carried) matched to the truth at their middle, and the errors
+    /// of their fused base poses (translation m, rotation deg).
+    pub track_errors: Vec<(f64, f64)>,
+    /// Fused windows (not carried) that matched no true brick.
+    pub tracks_unmatched: u64,
 }
 
 /// The figures of an [`Evaluation`], as `perceive --evaluate` prints them.
@@ -115,6 +120,12 @@ pub struct EvaluationSummary {
     pub partial_matched: u64,
     /// Share of matched detections on a plate whose region names the right plate.
     pub region_accuracy: f64,
+    /// Fused track windows (resting or placed) scored, their median errors, and windows that
+    /// matched no true brick.
+    pub track_windows: u64,
+    pub track_median_translation_mm: f64,
+    pub track_median_rotation_deg: f64,
+    pub tracks_unmatched: u64,
 }
 
 impl Evaluation {
@@ -137,6 +148,11 @@ impl Evaluation {
             phantoms: self.phantoms.values().sum(),
             partial_matched: self.partial_matched,
             region_accuracy: ratio(self.regions_right, self.regions_known),
+            track_windows: self.track_errors.len() as u64,
+            track_median_translation_mm: median(self.track_errors.iter().map(|e| e.0).collect())
+                * 1e3,
+            track_median_rotation_deg: median(self.track_errors.iter().map(|e| e.1).collect()),
+            tracks_unmatched: self.tracks_unmatched,
         }
     }
 
@@ -191,6 +207,8 @@ impl Evaluation {
         for (k, v) in other.phantoms {
             *self.phantoms.entry(k).or_default() += v;
         }
+        self.track_errors.extend(other.track_errors);
+        self.tracks_unmatched += other.tracks_unmatched;
     }
 }
 
@@ -387,6 +405,54 @@ impl<'a> Evaluator<'a> {
         }
         self.total.merge(e.clone());
         Some(e)
+    }
+
+    /// Scores fused track windows against the truth at each window's middle: the nearest true
+    /// brick of the window's colour and type within [`MATCH_RADIUS_M`] in the base frame.
+    /// Carried windows are left out (a carried brick moves during its window).
+    pub fn track_windows(&mut self, windows: &[super::track::FusedPose]) {
+        for w in windows {
+            if w.state == super::track::TrackState::Carried {
+                continue;
+            }
+            let mid = w.window_start_ns + (w.window_end_ns - w.window_start_ns) / 2;
+            let i = self
+                .truth
+                .partition_point(|(t, _)| *t < mid)
+                .min(self.truth.len().saturating_sub(1));
+            let Some((_, state)) = self.truth.get(i) else {
+                return;
+            };
+            let mut best: Option<(f64, f64)> = None;
+            for b in &state.bricks {
+                let Some((canonical, turned)) = canonical_of(self.catalog, &b.brick_type) else {
+                    continue;
+                };
+                if b.color != w.color || canonical.name != w.brick_type {
+                    continue;
+                }
+                let Some(pose) = from_position_xyzw(b.pose.position, b.pose.orientation) else {
+                    continue;
+                };
+                let pose = if turned {
+                    pose * rot_z(std::f64::consts::FRAC_PI_2)
+                } else {
+                    pose
+                };
+                let dt = distance(&w.base_pose, &pose);
+                let order = yaw_symmetry_order(canonical.studs);
+                let dr = symmetric_angle(&w.base_pose.rotation, &pose.rotation, order).to_degrees();
+                if dt <= MATCH_RADIUS_M && best.is_none_or(|(t, _)| dt < t) {
+                    best = Some((dt, dr));
+                }
+            }
+            match best {
+                Some(e) => {
+                    self.total.track_errors.push(e);
+                }
+                None => self.total.tracks_unmatched += 1,
+            }
+        }
     }
 
     fn pose_error(&mut self, d: &Detection, t: &TrueBrick) -> Option<PoseError> {
