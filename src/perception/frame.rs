@@ -284,8 +284,19 @@ impl GeometricDetector {
             .into_iter()
             .flat_map(|r| split_layers(r, &cloud, &heights, &options, STUD_HEIGHT_M))
             .collect();
-        for region in &regions {
-            match self.instance(frame, &cloud, &heights, region, trace.as_deref_mut()) {
+        // Which region owns each pixel, for the outline tests.
+        let mut owner = vec![u32::MAX; cloud.points.len()];
+        for (k, region) in regions.iter().enumerate() {
+            for &i in &region.pixels {
+                owner[i as usize] = k as u32;
+            }
+        }
+        for (k, region) in regions.iter().enumerate() {
+            let owned = Owned {
+                owner: &owner,
+                id: k as u32,
+            };
+            match self.instance(frame, &cloud, &heights, region, owned, trace.as_deref_mut()) {
                 Ok(mut d) => {
                     d.index = out.detections.len() as u32;
                     out.detections.push(d);
@@ -320,6 +331,7 @@ impl GeometricDetector {
         cloud: &Cloud,
         heights: &Heights,
         region: &Region,
+        owned: Owned<'_>,
         trace: Option<&mut Vec<IcpCase>>,
     ) -> Result<Detection, Rejection> {
         let pts: Vec<Vector3<f64>> = region
@@ -371,7 +383,8 @@ impl GeometricDetector {
             region,
             cloud.width,
         ) != GripperRelation::Free;
-        let hidden = occluded_outline_fraction(region, cloud, heights, self.layer_m, STUD_HEIGHT_M);
+        let hidden =
+            occluded_outline_fraction(region, owned, cloud, heights, self.layer_m, STUD_HEIGHT_M);
         let truncated = between_fingers
             || hidden > TRUNCATED_OUTLINE
             || (near_gripper && hidden > TRUNCATED_OUTLINE_NEAR_GRIPPER);
@@ -725,6 +738,13 @@ fn region_name(plates: &[(String, Isometry3<f64>)], base_pose: Option<&Isometry3
         .map_or_else(|| "table".to_string(), |(n, _)| n.clone())
 }
 
+/// The frame's pixel-to-region map and the region at hand: membership in O(1).
+#[derive(Debug, Clone, Copy)]
+struct Owned<'a> {
+    owner: &'a [u32],
+    id: u32,
+}
+
 /// A plate seen in the frame: its TF frame and the extent of its top's pixels in that frame.
 #[derive(Debug, Clone)]
 struct PlateExtent {
@@ -759,19 +779,23 @@ fn plate_extents(
             && heights.h[i].is_finite()
             && f64::from(heights.h[i]).abs() <= inlier_m
     };
+    // On every other pixel of every other row: a plate is hundreds of pixels across.
     let (w, h) = (cloud.width as usize, cloud.height as usize);
-    let min_pixels = (w * h) / 400;
-    let comps: Vec<Vec<Vector3<f64>>> = super::segment::components(w, h, on_plate, |_, _| true)
-        .into_iter()
-        .filter(|c| c.len() >= min_pixels)
-        .map(|comp| {
-            comp.iter()
-                .step_by(4)
-                .filter_map(|&i| cloud.point(i as usize))
-                .map(|p| (base_from_camera * Point3::from(p)).coords)
-                .collect()
-        })
-        .collect();
+    let (gw, gh) = (w.div_ceil(2), h.div_ceil(2));
+    let full = |g: usize| (g / gw) * 2 * w + (g % gw) * 2;
+    let min_pixels = (gw * gh) / 400;
+    let comps: Vec<Vec<Vector3<f64>>> =
+        super::segment::components(gw, gh, |g| on_plate(full(g)), |_, _| true)
+            .into_iter()
+            .filter(|c| c.len() >= min_pixels)
+            .map(|comp| {
+                comp.iter()
+                    .step_by(2)
+                    .filter_map(|&g| cloud.point(full(g as usize)))
+                    .map(|p| (base_from_camera * Point3::from(p)).coords)
+                    .collect()
+            })
+            .collect();
     let mut taken = vec![false; comps.len()];
     let mut out = Vec::new();
     for (name, base_from_plate) in plates {
@@ -843,14 +867,14 @@ fn region_of(plates: &[PlateExtent], base_pose: &Isometry3<f64>) -> String {
 /// grazing-angle dropout).
 fn occluded_outline_fraction(
     region: &Region,
+    owned: Owned<'_>,
     cloud: &Cloud,
     heights: &Heights,
     layer_m: f64,
     stud_m: f64,
 ) -> f64 {
     let (w, h) = (cloud.width as i64, cloud.height as i64);
-    // Region pixels are ascending (segment's contract): membership by binary search.
-    let inside = |j: u32| region.pixels.binary_search(&j).is_ok();
+    let inside = |j: u32| owned.owner[j as usize] == owned.id;
     let (mut outline, mut occluded) = (0usize, 0usize);
     let cover_above = (f64::from(region.layer + 1) * layer_m + stud_m) as f32 + COVER_STEP_M;
     for &i in &region.pixels {
