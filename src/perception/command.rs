@@ -13,7 +13,7 @@ use super::frame::{GeometricDetector, Rejection};
 use super::frozen::{FrozenOptions, FrozenScene};
 use super::query::{Query, QueryError};
 use super::run::{Context, PerceiveOptions, PerceiveSummary, PerceptionError, perceive};
-use super::tables::{PerceptionTables, TableError, TableRows};
+use super::tables::{PerceptionTables, TableRows};
 use super::track::{FusedPose, TrackOptions, Tracker};
 use crate::ingest::Recording;
 use crate::model::catalog::Catalog;
@@ -60,8 +60,6 @@ pub enum PerceiveError {
     Perception(#[from] PerceptionError),
     #[error(transparent)]
     Sync(#[from] SyncError),
-    #[error(transparent)]
-    Table(#[from] TableError),
     #[error(transparent)]
     Output(#[from] OutputError),
     #[error(transparent)]

@@ -5,12 +5,13 @@
 //! ([`SCHEMA_VERSION`]) every file also carries as `duplo.schema_version`; every row carries the
 //! run id.
 //!
-//! Each table is written to a temporary name and renamed when complete
+//! Errors are the output stage's ([`OutputError`]: the file and what failed). Each table is
+//! written to a temporary name and renamed when complete
 //! ([`crate::output::atomic::Pending`]), in row groups of at most [`BATCH_ROWS`] rows, so memory
 //! holds one batch per table whatever the recording's length.
 
 use std::fs::File;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::sync::Arc;
 
 use arrow::array::{
@@ -28,6 +29,7 @@ use super::detection::Detection;
 use super::frame::Rejection;
 use super::track::FusedPose;
 use crate::model::pose::to_position_xyzw;
+use crate::output::OutputError;
 use crate::output::atomic::Pending;
 
 /// Version of the three tables' layout; bumped whenever a column changes.
@@ -47,27 +49,6 @@ pub const SCHEMA_FILES: [(&str, &str); 3] = [
         include_str!("../../schemas/perception/tracks.json"),
     ),
 ];
-
-/// Why a table could not be written.
-#[derive(Debug, thiserror::Error)]
-pub enum TableError {
-    #[error("{}: {what}: {error}", path.display())]
-    Io {
-        path: PathBuf,
-        what: &'static str,
-        error: std::io::Error,
-    },
-    #[error("{}: writing Parquet: {error}", path.display())]
-    Parquet {
-        path: PathBuf,
-        error: parquet::errors::ParquetError,
-    },
-    #[error("{}: building a batch: {error}", path.display())]
-    Arrow {
-        path: PathBuf,
-        error: arrow::error::ArrowError,
-    },
-}
 
 /// One column's values while a batch fills.
 enum Col {
@@ -117,6 +98,7 @@ pub enum Cell<'a> {
 
 /// One Parquet table written in batches to a temporary name.
 struct Table {
+    name: String,
     pending: Pending,
     schema: Arc<Schema>,
     writer: Option<ArrowWriter<File>>,
@@ -131,12 +113,10 @@ impl Table {
         fields: Vec<Field>,
         run_id: &str,
         name: &str,
-    ) -> Result<Table, TableError> {
+    ) -> Result<Table, OutputError> {
         let schema = Arc::new(Schema::new(fields));
-        let (pending, file) = Pending::create(path).map_err(|error| TableError::Io {
-            path: crate::output::atomic::tmp_path(path),
-            what: "cannot create",
-            error,
+        let (pending, file) = Pending::create(path).map_err(|e| {
+            OutputError::io(crate::output::atomic::tmp_path(path), "cannot create", e)
         })?;
         let kv = vec![
             KeyValue::new("duplo.schema_version".into(), SCHEMA_VERSION.to_string()),
@@ -147,19 +127,15 @@ impl Table {
             .set_compression(Compression::ZSTD(ZstdLevel::default()))
             .set_key_value_metadata(Some(kv))
             .build();
-        let writer =
-            ArrowWriter::try_new(file, Arc::clone(&schema), Some(props)).map_err(|error| {
-                TableError::Parquet {
-                    path: pending.tmp().to_path_buf(),
-                    error,
-                }
-            })?;
+        let writer = ArrowWriter::try_new(file, Arc::clone(&schema), Some(props))
+            .map_err(|e| OutputError::parquet(pending.tmp(), e))?;
         let cols = schema
             .fields()
             .iter()
             .map(|f| Col::of(f.data_type()))
             .collect();
         Ok(Table {
+            name: name.to_string(),
             pending,
             schema,
             writer: Some(writer),
@@ -169,7 +145,7 @@ impl Table {
         })
     }
 
-    fn push(&mut self, row: &[Cell<'_>]) -> Result<(), TableError> {
+    fn push(&mut self, row: &[Cell<'_>]) -> Result<(), OutputError> {
         for (col, cell) in self.cols.iter_mut().zip(row) {
             match (col, cell) {
                 (Col::Time(v), Cell::Time(x)) => v.push(*x),
@@ -188,42 +164,37 @@ impl Table {
         Ok(())
     }
 
-    fn flush(&mut self) -> Result<(), TableError> {
+    fn flush(&mut self) -> Result<(), OutputError> {
         if self.rows == 0 {
             return Ok(());
         }
         let arrays: Vec<ArrayRef> = self.cols.iter_mut().map(Col::take).collect();
-        let batch = RecordBatch::try_new(Arc::clone(&self.schema), arrays).map_err(|error| {
-            TableError::Arrow {
+        let batch = RecordBatch::try_new(Arc::clone(&self.schema), arrays).map_err(|e| {
+            OutputError::Arrow {
                 path: self.pending.tmp().to_path_buf(),
-                error,
+                topic: self.name.clone(),
+                reason: e.to_string(),
             }
         })?;
         if let Some(w) = self.writer.as_mut() {
-            w.write(&batch).map_err(|error| TableError::Parquet {
-                path: self.pending.tmp().to_path_buf(),
-                error,
-            })?;
+            w.write(&batch)
+                .map_err(|e| OutputError::parquet(self.pending.tmp(), e))?;
         }
         self.written += self.rows as u64;
         self.rows = 0;
         Ok(())
     }
 
-    fn finish(mut self) -> Result<u64, TableError> {
+    fn finish(mut self) -> Result<u64, OutputError> {
         self.flush()?;
         if let Some(w) = self.writer.take() {
-            w.close().map_err(|error| TableError::Parquet {
-                path: self.pending.tmp().to_path_buf(),
-                error,
-            })?;
+            w.close()
+                .map_err(|e| OutputError::parquet(self.pending.tmp(), e))?;
         }
         let path = self.pending.path().to_path_buf();
-        self.pending.commit().map_err(|error| TableError::Io {
-            path,
-            what: "cannot rename the finished file to",
-            error,
-        })?;
+        self.pending
+            .commit()
+            .map_err(|e| OutputError::io(path, "cannot rename the finished file to", e))?;
         Ok(self.written)
     }
 }
@@ -369,12 +340,9 @@ pub struct PerceptionTables {
 
 impl PerceptionTables {
     /// Starts `detections.parquet`, `poses.parquet` and `tracks.parquet` in `dir` (created).
-    pub fn create(dir: &Path, run_id: &str) -> Result<PerceptionTables, TableError> {
-        std::fs::create_dir_all(dir).map_err(|error| TableError::Io {
-            path: dir.to_path_buf(),
-            what: "cannot create the output folder",
-            error,
-        })?;
+    pub fn create(dir: &Path, run_id: &str) -> Result<PerceptionTables, OutputError> {
+        std::fs::create_dir_all(dir)
+            .map_err(|e| OutputError::io(dir, "cannot create the output folder", e))?;
         Ok(PerceptionTables {
             run_id: run_id.to_string(),
             detections: Table::create(
@@ -405,7 +373,7 @@ impl PerceptionTables {
         frame_index: u64,
         detections: &[(Detection, Option<u64>)],
         rejected: &[(Rejection, u32)],
-    ) -> Result<(), TableError> {
+    ) -> Result<(), OutputError> {
         let run = self.run_id.clone();
         for (k, (d, track)) in detections.iter().enumerate() {
             let row = [
@@ -483,7 +451,7 @@ impl PerceptionTables {
     }
 
     /// Fused track windows.
-    pub fn tracks(&mut self, fused: &[FusedPose]) -> Result<(), TableError> {
+    pub fn tracks(&mut self, fused: &[FusedPose]) -> Result<(), OutputError> {
         let run = self.run_id.clone();
         for t in fused {
             let mut row = vec![
@@ -512,7 +480,7 @@ impl PerceptionTables {
     }
 
     /// Writes what is buffered and renames the three files to their final names.
-    pub fn finish(self) -> Result<TableRows, TableError> {
+    pub fn finish(self) -> Result<TableRows, OutputError> {
         Ok(TableRows {
             detections: self.detections.finish()?,
             poses: self.poses.finish()?,
