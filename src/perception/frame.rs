@@ -40,6 +40,9 @@ pub const TRUNCATED_OUTLINE: f64 = 0.12;
 /// [`TRUNCATED_OUTLINE`] for a region beside the gripper, whose fingers and pads hide it at
 /// depths close to its own.
 pub const TRUNCATED_OUTLINE_NEAR_GRIPPER: f64 = 0.02;
+/// Largest tilt (deg) of a brick not in the gripper: one resting on a stud edge of another is
+/// tipped by under 15°; more is a face fitted wrongly.
+pub const MAX_RESTING_TILT_DEG: f64 = 20.0;
 /// Height step (m) beyond a region's outline that marks a brick standing on it.
 pub const COVER_STEP_M: f32 = 0.003;
 /// Points of a region used by ICP at most (every k-th, in pixel order).
@@ -75,6 +78,9 @@ pub enum Rejection {
     ColorNotInType,
     /// ICP left too few points on the model.
     PoorFit,
+    /// Not in the gripper, yet tipped further than a brick resting on studs can be (a plate's
+    /// edge, a side face fitted as a top).
+    Implausible,
     /// Its top stands lower than a brick's (the side of a plate, a cable): no brick is under
     /// [`MIN_TOP_LAYERS`] of a layer tall.
     TooLow,
@@ -437,6 +443,9 @@ impl GeometricDetector {
             camera_pose,
             quality,
         );
+        if !partial && d.tilt_deg > MAX_RESTING_TILT_DEG && d.gripper != GripperRelation::Held {
+            return Err(Rejection::Implausible);
+        }
         if partial {
             d.partial = true;
             d.brick_type.clear();

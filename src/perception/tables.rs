@@ -319,6 +319,7 @@ pub fn verdict_name(r: Rejection) -> &'static str {
         Rejection::PoorFit => "poor_fit",
         Rejection::Truncated => "truncated",
         Rejection::TooLow => "too_low",
+        Rejection::Implausible => "implausible",
     }
 }
 
