@@ -333,3 +333,70 @@ fn evaluate_prints_the_figures_and_fused_tracks_are_within_a_millimetre_and_a_de
     assert!(j["precision"].as_f64().unwrap() >= 0.95, "{j}");
     assert!(j["recall"].as_f64().unwrap() >= 0.9, "{j}");
 }
+
+/// What `perceive` writes for a recording, without the run id (a stripped copy is another file).
+fn tables_without_run_id(dir: &std::path::Path) -> BTreeMap<String, Value> {
+    let mut t: BTreeMap<String, Value> = peer_json(
+        "pyarrow",
+        "peers/perception_tables.py",
+        &[dir.to_str().unwrap()],
+    );
+    for v in t.values_mut() {
+        v.as_object_mut().unwrap().remove("run_ids");
+        v["meta"].as_object_mut().unwrap().remove("duplo.run_id");
+    }
+    t
+}
+
+#[test]
+fn a_recording_without_ground_truth_or_events_perceives_the_same_bricks() {
+    let dir = tempfile::tempdir().unwrap();
+    let stripped = dir.path().join("robot.mcap");
+    let kept: BTreeMap<String, u64> = peer_json(
+        "mcap",
+        "peers/mcap_strip.py",
+        &[
+            fixture("tier3-ur5-tilt-insertion").as_str(),
+            stripped.to_str().unwrap(),
+            "/gt/",
+            "/assembly/event",
+        ],
+    );
+    assert!(
+        kept.keys()
+            .all(|t| !t.starts_with("/gt/") && t != "/assembly/event"),
+        "{kept:?}"
+    );
+    assert!(
+        kept.contains_key("/camera/color/image_raw") && kept.contains_key("/tf"),
+        "{kept:?}"
+    );
+    let (a, b) = (dir.path().join("a"), dir.path().join("b"));
+    for (log, out) in [
+        (fixture("tier3-ur5-tilt-insertion"), &a),
+        (stripped.display().to_string(), &b),
+    ] {
+        let o = run(&["perceive", &log, "-o", out.to_str().unwrap(), "--quiet"]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        assert!(
+            stdout(&o).contains("219 of 219 RGB-D frames perceived"),
+            "{}",
+            stdout(&o)
+        );
+    }
+    assert_eq!(tables_without_run_id(&a), tables_without_run_id(&b));
+    // Evaluation needs the truth, and says so.
+    let o = run(&[
+        "perceive",
+        stripped.to_str().unwrap(),
+        "-o",
+        b.to_str().unwrap(),
+        "--evaluate",
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        stderr(&o).contains("no ground truth on /gt/bricks"),
+        "{}",
+        stderr(&o)
+    );
+}

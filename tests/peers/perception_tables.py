@@ -19,6 +19,11 @@ for name in ("detections", "poses", "tracks"):
         "meta": meta,
     }
     if name == "poses":
+        out[name]["pose_rows"] = [
+            [str(d["log_time"][i]), d["track_id"][i], d["color"][i], d["type"][i]]
+            + [round(d[f"cam_{c}"][i], 9) for c in ("x", "y", "z", "qx", "qy", "qz", "qw")]
+            for i in range(t.num_rows)
+        ]
         out[name]["max_quat_norm_error"] = max(
             abs((x * x + y * y + z * z + w * w) ** 0.5 - 1.0)
             for x, y, z, w in zip(d["base_qx"], d["base_qy"], d["base_qz"], d["base_qw"]) if x is not None)
