@@ -114,6 +114,17 @@ pub fn symmetric_angle(a: &UnitQuaternion<f64>, b: &UnitQuaternion<f64>, order: 
     closest_symmetric(a, b, order).angle_to(b)
 }
 
+/// The median of `values` (the mean of the middle two for an even count), `None` for none.
+pub fn median(mut values: Vec<f64>) -> Option<f64> {
+    values.sort_by(f64::total_cmp);
+    let n = values.len();
+    match n {
+        0 => None,
+        _ if n % 2 == 1 => Some(values[n / 2]),
+        _ => Some(0.5 * (values[n / 2 - 1] + values[n / 2])),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -127,6 +138,13 @@ mod tests {
         assert!((symmetric_angle(&a, &b, 2) - std::f64::consts::FRAC_PI_2).abs() < 1e-9);
         let c = rot_z(0.1 + std::f64::consts::PI + 0.02);
         assert!((symmetric_angle(&a, &c, 2) - 0.02).abs() < 1e-9);
+    }
+
+    #[test]
+    fn median_of_odd_and_even_counts() {
+        assert_eq!(median(vec![3.0, 1.0, 2.0]), Some(2.0));
+        assert_eq!(median(vec![4.0, 1.0, 2.0, 3.0]), Some(2.5));
+        assert_eq!(median(vec![]), None);
     }
 
     #[test]

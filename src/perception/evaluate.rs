@@ -220,18 +220,9 @@ fn ratio(a: u64, b: u64) -> f64 {
     }
 }
 
-/// The median of `v` (NaN when empty).
-pub fn median(mut v: Vec<f64>) -> f64 {
-    if v.is_empty() {
-        return f64::NAN;
-    }
-    v.sort_by(f64::total_cmp);
-    let n = v.len();
-    if n % 2 == 1 {
-        v[n / 2]
-    } else {
-        0.5 * (v[n / 2 - 1] + v[n / 2])
-    }
+/// The median of `v` (NaN when empty), for the figures.
+pub fn median(v: Vec<f64>) -> f64 {
+    super::detection::median(v).unwrap_or(f64::NAN)
 }
 
 /// Evaluates perception against truth, frame by frame.

@@ -44,7 +44,7 @@ use std::collections::BTreeMap;
 
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 
-use super::detection::{Detection, GripperRelation, closest_symmetric, yaw_symmetry_order};
+use super::detection::{Detection, GripperRelation, closest_symmetric, median, yaw_symmetry_order};
 use crate::model::Catalog;
 use crate::model::pose::pose_is_rigid;
 use crate::pipeline::PerceptionSettings;
@@ -647,7 +647,9 @@ pub fn fuse_poses<'a>(
     let poses: Vec<&Isometry3<f64>> = poses.into_iter().collect();
     let reference = poses.first()?.rotation;
     let translations: Vec<Vector3<f64>> = poses.iter().map(|p| p.translation.vector).collect();
-    let median = Vector3::from_fn(|axis, _| median(translations.iter().map(|t| t[axis]).collect()));
+    let median = Vector3::from_fn(|axis, _| {
+        median(translations.iter().map(|t| t[axis]).collect()).unwrap_or(0.0)
+    });
     let rotations: Vec<UnitQuaternion<f64>> = poses
         .iter()
         .map(|p| closest_symmetric(&p.rotation, &reference, yaw_order))
@@ -672,17 +674,6 @@ pub fn fuse_poses<'a>(
         translation_rms_m,
         rotation_rms_deg,
     })
-}
-
-/// The median of `values` (the mean of the middle two for an even count; 0 for none).
-fn median(mut values: Vec<f64>) -> f64 {
-    values.sort_by(f64::total_cmp);
-    let n = values.len();
-    match n {
-        0 => 0.0,
-        _ if n % 2 == 1 => values[n / 2],
-        _ => 0.5 * (values[n / 2 - 1] + values[n / 2]),
-    }
 }
 
 /// The normalised sum of `rotations`' quaternions, each sign-aligned with `reference`; the
@@ -833,13 +824,6 @@ mod tests {
         assert_eq!(assign(&[vec![], vec![]], 0), [None, None]);
         let nan = vec![vec![Some(f64::NAN), Some(1.0)]];
         assert_eq!(assign(&nan, 2), [Some(1)]);
-    }
-
-    #[test]
-    fn median_of_odd_and_even_counts() {
-        assert_eq!(median(vec![3.0, 1.0, 2.0]), 2.0);
-        assert_eq!(median(vec![4.0, 1.0, 2.0, 3.0]), 2.5);
-        assert_eq!(median(vec![]), 0.0);
     }
 
     #[test]
