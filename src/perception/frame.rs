@@ -27,8 +27,6 @@ pub const HELD_RADIUS_M: f64 = 0.03;
 /// Radius (m) of the sphere around the TCP and the flange whose image stands for the gripper's
 /// silhouette when deciding whether it hides part of a brick.
 pub const GRIPPER_RADIUS_M: f64 = 0.07;
-/// Farthest (m) a brick may be from a plate frame's origin and still be on that plate.
-pub const REGION_RADIUS_M: f64 = 0.3;
 /// Lowest top a brick region may have above its support, in layers (a brick is one layer
 /// tall; a tilted one's low edge and depth noise take some of it).
 pub const MIN_TOP_LAYERS: f64 = 0.75;
@@ -497,7 +495,8 @@ impl GeometricDetector {
             bbox: pixel_bbox(&region.pixels, cloud.width),
             gripper: gripper_relation(frame, &camera_pose, region, cloud.width),
             partial: false,
-            region: region_name(frame.plates, base_pose.as_ref()),
+            // Named after the frame's plates are found ([`region_of`]); empty without a base pose.
+            region: String::new(),
         }
     }
 
@@ -726,25 +725,6 @@ fn gripper_relation(
         }
     }
     GripperRelation::Free
-}
-
-/// The plate whose frame origin is nearest (within [`REGION_RADIUS_M`] in the table plane), or
-/// `table`; empty without a base pose. The first guess, before [`region_of`] looks at the
-/// plates the frame shows.
-fn region_name(plates: &[(String, Isometry3<f64>)], base_pose: Option<&Isometry3<f64>>) -> String {
-    let Some(pose) = base_pose else {
-        return String::new();
-    };
-    let p = pose.translation.vector;
-    plates
-        .iter()
-        .map(|(name, plate)| {
-            let o = plate.translation.vector;
-            (name, (p.x - o.x).hypot(p.y - o.y))
-        })
-        .filter(|(_, d)| *d <= REGION_RADIUS_M)
-        .min_by(|a, b| a.1.total_cmp(&b.1))
-        .map_or_else(|| "table".to_string(), |(n, _)| n.clone())
 }
 
 /// The frame's pixel-to-region map and the region at hand: membership in O(1).
