@@ -1,6 +1,8 @@
 //! Domain types every stage shares: the brick catalog, target specs snapped to the stud
-//! lattice, the voxel structure they describe, the pinhole camera model and the pose helpers.
+//! lattice, the voxel structure they describe, the pinhole camera model, the pose helpers and
+//! the optimal assignment every matching uses.
 
+pub mod assignment;
 pub mod camera;
 pub mod catalog;
 pub mod names;

@@ -11,6 +11,7 @@
 //! | [`builder`] | [`MessageColumns`]: one decoded [`Value`](crate::msg::Value) per row |
 //! | [`writer`] | [`TopicWriter`]: batches → `NAME.parquet.tmp` → `NAME.parquet` |
 //! | [`atomic`] | [`atomic::Pending`]: the one write-then-rename every written file goes through |
+//! | [`rows`] | [`rows::RowTable`]: a stage's small table, pushed row by row, same write-then-rename |
 //! | [`run_id`] | the run id: hex BLAKE3 of the log's bytes |
 //! | [`export`] | [`export()`](export::export): every selected topic to its table |
 //! | [`error`] | [`OutputError`] |
@@ -39,6 +40,7 @@ pub mod atomic;
 pub mod builder;
 pub mod error;
 pub mod export;
+pub mod rows;
 pub mod run_id;
 pub mod schema;
 pub mod writer;
