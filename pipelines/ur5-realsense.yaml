@@ -113,7 +113,8 @@ perception:
   # difference of two observations with 2 mm each.
   track_carry_motion_m: 0.02
 
-# Replay's thresholds: the reference benchmark's per-brick test and its matching cost.
+# Replay's thresholds: the reference benchmark's per-brick test and its matching cost, then
+# the frame rate and still-arm tests of phase inference, then every failure label's threshold.
 replay:
   # A brick is placed when its xy position error is at most 6 mm (the benchmark's value).
   placed_xy_m: 0.006
@@ -134,3 +135,58 @@ replay:
   match_dz_scale_m: 0.004
   # The matching cost's scale of the yaw error.
   match_yaw_scale_deg: 8.0
+  # Frames per second replay perceives (5 Hz): a brick rests still for seconds between the
+  # steps that move it, and the 2 s fusion window still holds 10 views at 5 Hz, while a third of
+  # a 15 Hz camera's frames keeps replay 10x faster than real time on two cores.
+  frame_rate_hz: 5.0
+  # The arm stands still while no joint moves more than 1e-6 rad between two joint-state
+  # samples: a thousandth of the 1 mrad a contact move at 1 cm/s turns a joint per 8 ms sample,
+  # so a minimum-jerk move is seen from its first few milliseconds, and above the float
+  # rounding of a still arm's reported positions.
+  still_joint_rad: 0.000001
+  # The fingers stand still while the opening changes less than 0.01 mm between two samples:
+  # the slowest finger motion (6 cm/s on the real 2F-85) moves 0.5 mm per 8 ms sample.
+  still_gripper_m: 0.00001
+  # Fingers that close to under 8 mm closed on nothing: the narrowest Duplo grasp is a 2x2
+  # brick's 32 mm less the pads' few millimetres of compliance.
+  empty_grasp_m: 0.008
+  # A closure more than 2 mm off the brick's centre along the closing axis is off-centre: one
+  # finger touches first and turns the brick (the reference error analysis), while the
+  # perceived centre's error before the grasp is about 0.3 mm.
+  grasp_offset_m: 0.002
+  # A closure more than 2.5 mm above the brick's body centre is a high grasp point: the
+  # planned grasp is at the centre's height, and 2.5 mm is an eighth of the 19.2 mm body,
+  # where the pads' torque starts to pivot the brick.
+  grasp_height_m: 0.0025
+  # A brick tilted more than 2.5 degrees is not seated: seated, its studs hold it within about
+  # 0.5 degrees, and 2.5 degrees lift a 2x2 brick's far edge by 1.4 mm.
+  tilt_deg: 2.5
+  # A brick whose lowest bottom corner stays more than 1.5 mm above its seat is not pressed
+  # down: a seated Duplo brick's tubes grip the studs at full depth, and 1.5 mm is five times
+  # the perceived height's error.
+  seat_gap_m: 0.0015
+  # A placement more than 0.8 mm off its target in xy, followed by placements off the same
+  # way by as much or more, is an accumulating offset (an inaccurate stack): 0.8 mm is three
+  # times a fused pose's xy error.
+  stack_offset_m: 0.0008
+  # The fingers narrowing by more than 0.3 mm while they carry a brick means it slid between
+  # the pads: a held brick keeps the opening constant, and 0.3 mm is about one count of the
+  # 2F-85's position register.
+  slip_width_m: 0.0003
+  # A closure on nothing more than 20 mm from every perceived brick's outline aimed at no
+  # brick at all (a perception error, e.g. a specular highlight taken for a brick); nearer,
+  # it was aimed at a brick and missed it.
+  phantom_clearance_m: 0.02
+  # A brick of the structure that moves more than 10 mm while another is pressed on was
+  # knocked off: a brick on its studs cannot move more than a stud's play (under 1 mm).
+  knocked_m: 0.01
+  # A step that stands still for 20 s without moving on has timed out: the slowest phase
+  # of the real cell, perception, takes about 1.5 s.
+  timeout_idle_s: 20.0
+  # A connection is accurate when the upper brick sits within 1 mm (xy) of where the target
+  # puts it relative to the lower one: a quarter of the studs' 4 mm engagement overlap.
+  connection_xy_m: 0.001
+  # ... and within 1.5 mm vertically (the seat gap of a brick not pressed down).
+  connection_dz_m: 0.0015
+  # ... and turned or tilted by at most 2.5 degrees relative to it (a tilted brick).
+  connection_deg: 2.5

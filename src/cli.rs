@@ -41,6 +41,10 @@ pub enum Command {
     /// Find every brick and its 6D pose in a recording's RGB-D frames, track them over time,
     /// and write detections.parquet, poses.parquet and tracks.parquet.
     Perceive(PerceiveArgs),
+    /// Replay a recorded assembly run against its plan: steps and phases, the realized
+    /// structure, the run's metrics and per-step failure labels with their evidence; writes
+    /// runs, steps, phases, bricks and failures .parquet and prints the summary.
+    Replay(ReplayArgs),
     /// Simulate an assembly run (plan, motion, faults, RGB-D rendering) and record it as MCAP
     /// with the ground truth on /gt/*; prints a summary read back through our reader.
     Synth(SynthArgs),
@@ -380,6 +384,41 @@ pub struct PerceiveArgs {
     /// blur1, jpeg80, depth-noise-2x, depth-holes-5).
     #[arg(long, value_name = "NAME", requires = "evaluate", value_parser = perturbation)]
     pub perturb: Option<crate::perception::perturb::Perturbation>,
+    #[command(flatten)]
+    pub catalog: CatalogOpt,
+    #[command(flatten)]
+    pub quiet: QuietOpt,
+}
+
+#[derive(clap::Args)]
+pub struct ReplayArgs {
+    /// The recording: an .mcap file, a ROS 2 bag directory or .db3 file, a ROS 1 .bag.
+    /// Default: the shipped fixture datasets/fixtures/tier3-ur5-tilt-insertion.mcap.
+    pub log: Option<PathBuf>,
+    /// Output folder (created if missing) for the five tables.
+    #[arg(short, long, value_name = "DIR", default_value = "out/replay")]
+    pub output: PathBuf,
+    /// Target spec (YAML) instead of the recording's target.yaml attachment.
+    #[arg(long, value_name = "FILE")]
+    pub spec: Option<PathBuf>,
+    /// Pipeline file (topics, frames, tolerances, failure thresholds); default: the shipped one
+    /// of the robot the recording's metadata names.
+    #[arg(long, value_name = "FILE")]
+    pub pipeline: Option<PathBuf>,
+    /// Override one pipeline key, e.g. `--set replay.tilt_deg=3` (repeatable).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub sets: Vec<String>,
+    /// Infer steps and phases from the gripper and the TCP even where /assembly/event was
+    /// recorded.
+    #[arg(long)]
+    pub ignore_events: bool,
+    /// Score replay against the recording's ground truth (/gt/*, synth recordings only; replay
+    /// itself never reads it).
+    #[arg(long)]
+    pub evaluate: bool,
+    /// Print the summary as JSON.
+    #[arg(long)]
+    pub json: bool,
     #[command(flatten)]
     pub catalog: CatalogOpt,
     #[command(flatten)]

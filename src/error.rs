@@ -89,6 +89,8 @@ fn is_bad_input(e: &(dyn Error + 'static)) -> bool {
         || e.downcast_ref::<crate::perception::command::PerceiveError>()
             .is_some_and(crate::perception::command::PerceiveError::is_bad_input)
         || e.is::<crate::perception::run::PerceptionError>()
+        || e.downcast_ref::<crate::replay::ReplayError>()
+            .is_some_and(crate::replay::ReplayError::is_bad_input)
 }
 
 fn is_infeasible(e: &(dyn Error + 'static)) -> bool {

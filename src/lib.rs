@@ -32,6 +32,7 @@ pub mod perception;
 pub mod pipeline;
 pub mod plan;
 pub mod progress;
+pub mod replay;
 pub mod robot;
 pub mod sync;
 pub mod synth;

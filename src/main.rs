@@ -9,7 +9,7 @@ use anyhow::Context;
 use clap::Parser;
 use duplo_batch::cli::{
     CampaignArgs, Cli, Command, ExportArgs, FamilyArg, Format, InspectArgs, PerceiveArgs, PlanArgs,
-    StructuresArgs, SynthArgs,
+    ReplayArgs, StructuresArgs, SynthArgs,
 };
 use duplo_batch::error::{EXIT_BAD_INPUT, InputError, exit_code, one_line, read_text};
 use duplo_batch::ingest::{self, OpenOptions, report::InspectReport};
@@ -75,6 +75,7 @@ fn run(cli: Cli) -> Result<ExitCode, Failure> {
         Command::Inspect(args) => cmd_inspect(&args),
         Command::Export(args) => cmd_export(&args),
         Command::Perceive(args) => cmd_perceive(&args),
+        Command::Replay(args) => cmd_replay(&args),
         Command::Plan(args) => cmd_plan(&args),
         Command::Structures(args) => cmd_structures(&args),
         Command::Synth(args) => cmd_synth(&args),
@@ -171,6 +172,57 @@ fn cmd_perceive(args: &PerceiveArgs) -> Result<ExitCode, Failure> {
         out.rows.detections,
         out.rows.poses,
         out.rows.tracks,
+        args.output.display()
+    );
+    Ok(ExitCode::SUCCESS)
+}
+
+/// The fixture `replay` takes when no recording is named.
+const DEFAULT_REPLAY_LOG: &str = "datasets/fixtures/tier3-ur5-tilt-insertion.mcap";
+
+fn cmd_replay(args: &ReplayArgs) -> Result<ExitCode, Failure> {
+    use duplo_batch::perception::command::choose_pipeline;
+    use duplo_batch::replay::command::{ReplayJob, run_replay};
+    let log = args
+        .log
+        .clone()
+        .unwrap_or_else(|| std::path::PathBuf::from(DEFAULT_REPLAY_LOG));
+    let recording = ingest::open(&log, &OpenOptions::default())?;
+    let (pipeline, name) = choose_pipeline(&recording, args.pipeline.as_deref(), &args.sets)?;
+    let catalog = read_catalog(args.catalog.catalog.as_deref())?;
+    let spec = args
+        .spec
+        .as_deref()
+        .map(|p| duplo_batch::model::read_spec(p, &catalog))
+        .transpose()?;
+    let job = ReplayJob {
+        output: args.output.clone(),
+        options: duplo_batch::replay::ReplayOptions {
+            spec,
+            ignore_events: args.ignore_events,
+        },
+        evaluate: args.evaluate,
+    };
+    let bar = Bar::new(args.quiet.quiet, "frames");
+    let out = run_replay(&recording, &catalog, &pipeline, &name, &job, &bar)?;
+    if args.json {
+        sayln!("{}", serde_json::to_string_pretty(&out.summary())?);
+        return Ok(ExitCode::SUCCESS);
+    }
+    for w in &out.replay.warnings {
+        eprintln!("warning: {}", w.message);
+    }
+    say!("{}", out.to_text());
+    if let Some(e) = &out.evaluation {
+        sayln!("evaluation {}", serde_json::to_string(e)?);
+    }
+    sayln!(
+        "pipeline {}; runs.parquet, steps.parquet ({} rows), phases.parquet ({}), bricks.parquet ({}), failures.parquet ({}) -> {}",
+        out.pipeline,
+        out.rows.steps,
+        out.rows.phases,
+        out.rows.bricks,
+        out.rows.failures,
         args.output.display()
     );
     Ok(ExitCode::SUCCESS)

@@ -132,6 +132,13 @@ pub struct Warning {
 }
 
 impl Warning {
+    /// A warning about `path`: `PATH: message`.
+    pub fn new(path: &std::path::Path, message: impl std::fmt::Display) -> Self {
+        Warning {
+            message: format!("{}: {message}", path.display()),
+        }
+    }
+
     /// A warning made from the error that would have been raised in strict mode.
     pub fn from_error(error: &IngestError, what_was_done: &str) -> Self {
         Warning {

@@ -70,6 +70,8 @@ pub enum Cell<'a> {
     U32(u32),
     F64(Option<f64>),
     Str(&'a str),
+    /// An owned string (a value made for the row).
+    Text(String),
     Bool(bool),
 }
 
@@ -134,6 +136,7 @@ impl RowTable {
                 (Col::U32(v), Cell::U32(x)) => v.push(*x),
                 (Col::F64(v), Cell::F64(x)) => v.push(*x),
                 (Col::Str(v), Cell::Str(x)) => v.push((*x).to_string()),
+                (Col::Str(v), Cell::Text(x)) => v.push(x.clone()),
                 (Col::Bool(v), Cell::Bool(x)) => v.push(*x),
                 _ => unreachable!("rows are built in schema order (checked by the tests)"),
             }

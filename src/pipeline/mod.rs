@@ -210,7 +210,8 @@ pub struct PerceptionSettings {
 }
 
 /// Replay's thresholds (issue 10): the reference benchmark's per-brick test and its matching
-/// cost.
+/// cost, the frame rate replay perceives at, the still-arm test of phase inference, and every
+/// failure label's threshold.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ReplaySettings {
@@ -231,6 +232,38 @@ pub struct ReplaySettings {
     pub match_dz_scale_m: f64,
     /// Matching cost scale of the yaw error (degrees).
     pub match_yaw_scale_deg: f64,
+    /// Camera frames per second replay perceives (Hz); the others are skipped.
+    pub frame_rate_hz: f64,
+    /// Largest change of any arm joint between two joint-state samples that still counts as standing still (rad).
+    pub still_joint_rad: f64,
+    /// Largest change of the opening between two samples that still counts as a still gripper (m).
+    pub still_gripper_m: f64,
+    /// A closure that ends narrower than this closed on nothing (m).
+    pub empty_grasp_m: f64,
+    /// A grasp whose TCP is farther than this from the brick's centre along the closing axis is an off-centre closure (m).
+    pub grasp_offset_m: f64,
+    /// A grasp whose TCP is higher than this above the brick's body centre is a high grasp point (m).
+    pub grasp_height_m: f64,
+    /// A placed or carried brick tilted more than this (degrees) is tilted.
+    pub tilt_deg: f64,
+    /// A placed brick whose lowest bottom corner is higher than this above its seat is incompletely inserted (m).
+    pub seat_gap_m: f64,
+    /// A placement off its target by more than this horizontally starts an inaccurate stack when the following placements drift the same way (m).
+    pub stack_offset_m: f64,
+    /// A narrowing of the fingers by more than this while carrying is a slip (m).
+    pub slip_width_m: f64,
+    /// A failed closure farther than this from every perceived brick's outline aimed at no brick (perception error) rather than beside one (missed grasp) (m).
+    pub phantom_clearance_m: f64,
+    /// A brick of the structure that moved more than this during a press was knocked off (m).
+    pub knocked_m: f64,
+    /// A step that stands still this long without finishing has timed out (s).
+    pub timeout_idle_s: f64,
+    /// A connection is accurate when the two bricks' relative position differs from the target's by at most this horizontally (m).
+    pub connection_xy_m: f64,
+    /// … and at most this vertically (m).
+    pub connection_dz_m: f64,
+    /// … and turned or tilted by at most this relative to it (degrees).
+    pub connection_deg: f64,
 }
 
 impl ReplaySettings {
@@ -431,7 +464,7 @@ impl Pipeline {
     }
 
     /// The real-valued tolerances and thresholds, by dotted key.
-    fn positive_reals(&self) -> [(&'static str, f64); 18] {
+    fn positive_reals(&self) -> [(&'static str, f64); 34] {
         let (p, r) = (&self.perception, &self.replay);
         [
             ("perception.depth_min_m", p.depth_min_m),
@@ -452,6 +485,22 @@ impl Pipeline {
             ("replay.match_xy_scale_m", r.match_xy_scale_m),
             ("replay.match_dz_scale_m", r.match_dz_scale_m),
             ("replay.match_yaw_scale_deg", r.match_yaw_scale_deg),
+            ("replay.frame_rate_hz", r.frame_rate_hz),
+            ("replay.still_joint_rad", r.still_joint_rad),
+            ("replay.still_gripper_m", r.still_gripper_m),
+            ("replay.empty_grasp_m", r.empty_grasp_m),
+            ("replay.grasp_offset_m", r.grasp_offset_m),
+            ("replay.grasp_height_m", r.grasp_height_m),
+            ("replay.tilt_deg", r.tilt_deg),
+            ("replay.seat_gap_m", r.seat_gap_m),
+            ("replay.stack_offset_m", r.stack_offset_m),
+            ("replay.slip_width_m", r.slip_width_m),
+            ("replay.phantom_clearance_m", r.phantom_clearance_m),
+            ("replay.knocked_m", r.knocked_m),
+            ("replay.timeout_idle_s", r.timeout_idle_s),
+            ("replay.connection_xy_m", r.connection_xy_m),
+            ("replay.connection_dz_m", r.connection_dz_m),
+            ("replay.connection_deg", r.connection_deg),
         ]
     }
 }

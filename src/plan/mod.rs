@@ -220,6 +220,39 @@ pub fn plan(spec: &TargetSpec, config: &PlanConfig) -> PlanReport {
     PlanReport::new(spec, &outcome)
 }
 
+/// Whether the planner would allow the executed step that placed `brick` onto the bricks
+/// `present` (spec indices, `brick` among them): the reverse of that step, taking `brick` out of
+/// that state, must pass rules 1–4 (nothing over it, a grasp with both fingers free, support, a
+/// stable press). `None` when it would; the rule it breaks, with the bricks in the way, when the
+/// planner would have refused the step.
+pub fn check_placement(
+    spec: &TargetSpec,
+    config: &PlanConfig,
+    present: &[usize],
+    brick: usize,
+) -> Option<Rejection> {
+    let structure = spec.structure();
+    if brick >= structure.len() {
+        return None;
+    }
+    let problem = Problem::new(&structure, &name_ranks(spec), config, spec.stud_pitch_m);
+    let mut universe: Vec<usize> = present
+        .iter()
+        .copied()
+        .filter(|&b| b < structure.len())
+        .collect();
+    if !universe.contains(&brick) {
+        universe.push(brick);
+    }
+    let mut search = Search::new(&problem, config, &universe, 1).with_base_layer(0);
+    search.blocked(brick).map(|b| Rejection {
+        at_step: None,
+        brick,
+        rule: b.rule,
+        blocked_by: b.by,
+    })
+}
+
 /// Rank of each brick's name (ties in the scan order are broken by name).
 pub fn name_ranks(spec: &TargetSpec) -> Vec<usize> {
     let mut by_name: Vec<usize> = (0..spec.bricks.len()).collect();

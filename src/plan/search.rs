@@ -136,6 +136,13 @@ impl<'p> Search<'p> {
         search
     }
 
+    /// The plate's layer is `layer`, whatever the universe's lowest is (a state checked on its
+    /// own, where the bricks below may be missing).
+    pub fn with_base_layer(mut self, layer: u32) -> Self {
+        self.base_layer = layer;
+        self
+    }
+
     /// Run the search: depth first in scan order, single bricks before units at every state.
     pub fn run(&mut self) -> Verdict {
         if self.solve() {

@@ -1,0 +1,174 @@
+//! A run's metrics, with the reference definitions (Table 5.1 of the reference work) and the
+//! reference benchmark code's per-brick test beside them:
+//!
+//! - **success**: every target brick placed (the per-brick test below) and none off the main
+//!   structure;
+//! - **execution accuracy**: the fraction of the target's connections (brick on brick, and a
+//!   bottom-layer brick on the plate, which is a Duplo plate's connection too) whose realized
+//!   relative pose matches the target's within `replay.connection_*`: a brick mounted with an
+//!   offset or not fully pressed down is inaccurate;
+//! - **planning time**: the PLAN and PERCEIVE phases (the robot still while it perceives,
+//!   reasons and plans motions); **manipulation time**: from the first motion to the end of the
+//!   last release;
+//! - **stability violation rate**: the fraction of the bricks in the assembly area that are not
+//!   connected to the main structure;
+//! - the benchmark's **completion** (placed / total, placed when xy ≤ `placed_xy_m`, |dz| ≤
+//!   `placed_dz_m`, yaw ≤ `placed_yaw_deg`) and **benchmark success** (completion 1 and the
+//!   in-hand slip while carried within `slip_xy_m` and `slip_yaw_deg`).
+//!
+//! The same functions score the truth in `--evaluate`, so that both sides use one definition.
+
+use crate::model::{Catalog, TargetSpec};
+use crate::pipeline::ReplaySettings;
+
+use super::realized::{self, Brick};
+
+/// The final realized state of one target brick.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FinalBrick {
+    /// Spec index and name.
+    pub target: usize,
+    pub name: String,
+    pub color: String,
+    pub brick_type: String,
+    /// The realized brick matched to it.
+    pub realized: Option<Brick>,
+    pub error: Option<realized::Error>,
+    /// The benchmark's per-brick test.
+    pub placed: bool,
+    /// Connected to the plate through the main structure.
+    pub connected: bool,
+}
+
+/// The run's metrics.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Metrics {
+    pub success: bool,
+    pub execution_accuracy: f64,
+    pub planning_time_s: f64,
+    pub manipulation_time_s: f64,
+    pub stability_violation_rate: f64,
+    pub completion: f64,
+    pub benchmark_success: bool,
+    /// Largest in-hand drift (m) and turn (degrees) measured while carrying.
+    pub max_slip_m: Option<f64>,
+    pub max_slip_deg: Option<f64>,
+    pub bricks_in_area: usize,
+    pub bricks_off_structure: usize,
+    pub connections: usize,
+    pub accurate_connections: usize,
+}
+
+/// The structural part of the metrics, from the final realized bricks (plate frame).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Structural {
+    pub bricks: Vec<FinalBrick>,
+    pub success: bool,
+    pub execution_accuracy: f64,
+    pub stability_violation_rate: f64,
+    pub completion: f64,
+    pub bricks_in_area: usize,
+    pub bricks_off_structure: usize,
+    pub connections: usize,
+    pub accurate_connections: usize,
+}
+
+/// Scores the final `realized` bricks against `spec`.
+pub fn structural(
+    realized: &[Brick],
+    spec: &TargetSpec,
+    catalog: &Catalog,
+    settings: &ReplaySettings,
+) -> Structural {
+    let in_area: Vec<Brick> = realized
+        .iter()
+        .filter(|b| realized::in_assembly_area(b, spec))
+        .cloned()
+        .collect();
+    let main = realized::main_structure(&in_area, spec, catalog);
+    let targets = realized::targets(spec);
+    let pairs = realized::match_to_targets(&in_area, &targets, catalog, settings);
+    let bricks: Vec<FinalBrick> = targets
+        .iter()
+        .enumerate()
+        .map(|(i, t)| {
+            let r = pairs[i].map(|k| &in_area[k]);
+            let error = r.and_then(|r| realized::error(r, t, catalog));
+            let placed = error
+                .as_ref()
+                .is_some_and(|e| settings.is_placed(e.xy_m, e.dz_m, e.yaw_deg));
+            FinalBrick {
+                target: i,
+                name: t.name.clone(),
+                color: t.color.clone(),
+                brick_type: t.brick_type.clone(),
+                realized: r.cloned(),
+                error,
+                placed,
+                connected: pairs[i].is_some_and(|k| main[k]),
+            }
+        })
+        .collect();
+    let matched: Vec<Option<&Brick>> = pairs.iter().map(|p| p.map(|k| &in_area[k])).collect();
+    let connections = realized::target_connections(spec);
+    let accurate = connections
+        .iter()
+        .filter(|&&c| realized::connection_accurate(c, &matched, &targets, catalog, settings))
+        .count();
+    let off = main.iter().filter(|m| !**m).count();
+    let placed = bricks.iter().filter(|b| b.placed).count();
+    let completion = if bricks.is_empty() {
+        0.0
+    } else {
+        placed as f64 / bricks.len() as f64
+    };
+    let rate = if in_area.is_empty() {
+        0.0
+    } else {
+        off as f64 / in_area.len() as f64
+    };
+    Structural {
+        success: placed == bricks.len() && off == 0,
+        execution_accuracy: if connections.is_empty() {
+            0.0
+        } else {
+            accurate as f64 / connections.len() as f64
+        },
+        stability_violation_rate: rate,
+        completion,
+        bricks_in_area: in_area.len(),
+        bricks_off_structure: off,
+        connections: connections.len(),
+        accurate_connections: accurate,
+        bricks,
+    }
+}
+
+impl Metrics {
+    /// The run's metrics from its structural score, its times and the largest in-hand slip.
+    pub fn new(
+        s: &Structural,
+        planning_time_s: f64,
+        manipulation_time_s: f64,
+        slip: (Option<f64>, Option<f64>),
+        settings: &ReplaySettings,
+    ) -> Metrics {
+        let slip_ok = slip.0.is_none_or(|m| m <= settings.slip_xy_m)
+            && slip.1.is_none_or(|d| d <= settings.slip_yaw_deg);
+        Metrics {
+            success: s.success,
+            execution_accuracy: s.execution_accuracy,
+            planning_time_s,
+            manipulation_time_s,
+            stability_violation_rate: s.stability_violation_rate,
+            completion: s.completion,
+            benchmark_success: s.completion >= 1.0 && slip_ok,
+            max_slip_m: slip.0,
+            max_slip_deg: slip.1,
+            bricks_in_area: s.bricks_in_area,
+            bricks_off_structure: s.bricks_off_structure,
+            connections: s.connections,
+            accurate_connections: s.accurate_connections,
+        }
+    }
+}
