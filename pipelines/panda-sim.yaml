@@ -167,10 +167,11 @@ replay:
   # down: a seated Duplo brick's tubes grip the studs at full depth, and 1.5 mm is five times
   # the perceived height's error.
   seat_gap_m: 0.0015
-  # A placement more than 0.8 mm off its target in xy, followed by placements off the same
-  # way by as much or more, is an accumulating offset (an inaccurate stack): 0.8 mm is three
-  # times a fused pose's xy error.
-  stack_offset_m: 0.0008
+  # The last assembly placement more than 1.2 mm off its target in xy, with the placements
+  # before it drifting the same way by a steady step, is an accumulating offset (an inaccurate
+  # stack), labelled where the drift starts: 1.2 mm is four times a fused pose's median xy
+  # error (0.3 mm), and the largest single-brick error seen on the clean fixtures is 0.84 mm.
+  stack_offset_m: 0.0012
   # The fingers narrowing by more than 0.3 mm while they carry a brick means it slid between
   # the pads: a held brick keeps the opening constant, and 0.3 mm is about one count of the
   # 2F-85's position register.
@@ -185,9 +186,10 @@ replay:
   # A step that stands still for 20 s without moving on has timed out: the slowest phase
   # of the real cell, perception, takes about 1.5 s.
   timeout_idle_s: 20.0
-  # A connection is accurate when the upper brick sits within 1 mm (xy) of where the target
-  # puts it relative to the lower one: a quarter of the studs' 4 mm engagement overlap.
-  connection_xy_m: 0.001
+  # A connection is accurate when the upper brick sits within 1.5 mm (xy) of where the target
+  # puts it relative to the lower one: the relative error of two clean placements as perceived
+  # reaches 1.1 mm, and a Duplo stud's fit tolerates about 1 mm before the brick sits offset.
+  connection_xy_m: 0.0015
   # ... and within 1.5 mm vertically (the seat gap of a brick not pressed down).
   connection_dz_m: 0.0015
   # ... and turned or tilted by at most 2.5 degrees relative to it (a tilted brick).

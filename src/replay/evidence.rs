@@ -163,8 +163,9 @@ impl Measure<'_> {
     }
 
     /// The assembly area after `step`: the bricks seen there, and those of `before` that were
-    /// not seen because a brick now stands on them (perception does not report a brick whose
-    /// outline another cuts). Also the bricks of `before` gone without such a cover.
+    /// not seen (a brick on them, or of their colour beside them, cuts their outline, or the arm
+    /// hides them) unless a brick of their colour and footprint appeared elsewhere than where
+    /// the step released its own: those were knocked off, and are returned by name.
     fn state_after(&self, step: usize, before: &[Brick]) -> Option<(Vec<Brick>, Vec<String>)> {
         let (from, to) = self.after_step(step)?;
         if self.seen.frames_between(from, to) == 0 {
@@ -176,24 +177,46 @@ impl Measure<'_> {
             .map(|(b, _)| b)
             .filter(|b| realized::in_assembly_area(b, self.spec))
             .collect();
-        let mut state = seen.clone();
+        let release = self.release_point(step);
+        let near = |a: &Brick, b: &Brick| {
+            a.color == b.color
+                && (a.pose.translation.vector - b.pose.translation.vector).norm()
+                    <= self.settings.knocked_m
+        };
+        let mut newcomers: Vec<&Brick> = seen
+            .iter()
+            .filter(|a| !before.iter().any(|b| near(a, b)))
+            .filter(|a| {
+                release.is_none_or(|r| (a.pose.translation.vector - r).xy().norm() > PLACE_RADIUS_M)
+            })
+            .collect();
+        // A brick seen again where it was keeps its first pose after placement: later views of
+        // it are cut by the bricks put on it since.
+        let mut state: Vec<Brick> = seen
+            .iter()
+            .map(|a| before.iter().find(|b| near(a, b)).unwrap_or(a).clone())
+            .collect();
         let mut gone = Vec::new();
-        for b in before {
-            let still_there = seen.iter().any(|a| {
-                a.color == b.color
-                    && (a.pose.translation.vector - b.pose.translation.vector).norm()
-                        <= self.settings.knocked_m
-            });
-            if still_there {
-                continue;
-            }
-            if seen.iter().any(|a| covers(a, b, self.catalog)) {
-                state.push(b.clone());
-            } else {
-                gone.push(b.name.clone());
+        for b in before.iter().filter(|b| !seen.iter().any(|a| near(a, b))) {
+            let landed = newcomers
+                .iter()
+                .position(|a| a.color == b.color && same_class(a, b, self.catalog));
+            match landed {
+                Some(k) => {
+                    newcomers.remove(k);
+                    gone.push(b.name.clone());
+                }
+                None => state.push(b.clone()),
             }
         }
         Some((state, gone))
+    }
+
+    /// The TCP at `step`'s release, in the plate frame.
+    fn release_point(&self, step: usize) -> Option<Vector3<f64>> {
+        let release = self.timeline.phase(step, State::Release, None)?;
+        let tcp = self.signals.at(release.start_ns)?.tcp;
+        Some((self.base_from_plate.inverse() * tcp).translation.vector)
     }
 
     fn step(&self, step: usize, state: &mut Vec<Brick>) -> StepEvidence {
@@ -455,24 +478,10 @@ impl Measure<'_> {
     }
 }
 
-/// Whether `upper` stands on `lower`: higher by at least half a layer, its centre over
-/// `lower`'s footprint grown by half `upper`'s smaller side.
-fn covers(upper: &Brick, lower: &Brick, catalog: &Catalog) -> bool {
-    let (Some(u), Some(l)) = (
-        catalog.get(&upper.brick_type),
-        catalog.get(&lower.brick_type),
-    ) else {
-        return false;
-    };
-    let higher = upper.pose.translation.z - lower.pose.translation.z > catalog.layer_height_m / 2.0;
-    let reach = u.studs[0].min(u.studs[1]) as f64 * catalog.stud_pitch_m / 2.0;
-    higher
-        && realized::distance_to_footprint(
-            &upper.pose.translation.vector,
-            &lower.pose,
-            l.studs,
-            catalog.stud_pitch_m,
-        ) < reach
+/// Whether two bricks have one footprint class.
+fn same_class(a: &Brick, b: &Brick, catalog: &Catalog) -> bool {
+    let class = |x: &Brick| BrickGeometry::of(x, catalog).map(|g| g.class);
+    class(a).is_some() && class(a) == class(b)
 }
 
 /// Drift (m) and turn (degrees) of a held brick's pose relative to the TCP: the median of the

@@ -491,11 +491,14 @@ fn infeasible(
     ))
 }
 
-/// The steps where an accumulating offset starts: an assembly placement more than
-/// `stack_offset_m` off its target, not explained by an off-centre grasp, whose following
-/// assembly placements are off the same way (within 60°) by at least as much (less 0.5 mm).
+/// The step where an accumulating offset starts, if the assembly placements drift: the last
+/// placement is more than `stack_offset_m` off its target, and along that direction the
+/// placements before it grow by a steady step (the median of their increments, at least
+/// `stack_offset_m / 2`); the drift starts at the first placement off by half a step or more
+/// from which the offsets never fall back by more than half a step. Placements grasped off
+/// centre are left out (their own offset is the closure's, not the stack's).
 fn inaccurate_stack_starts(steps: &[StepEvidence], r: &ReplaySettings) -> Vec<usize> {
-    let placed: Vec<(usize, [f64; 2], bool)> = steps
+    let placed: Vec<(usize, [f64; 2])> = steps
         .iter()
         .filter_map(|s| {
             let p = s.place.as_ref().filter(|p| p.in_assembly)?;
@@ -507,29 +510,32 @@ fn inaccurate_stack_starts(steps: &[StepEvidence], r: &ReplaySettings) -> Vec<us
                 .find(|g| !g.empty)
                 .and_then(|g| g.offset_m)
                 .is_some_and(|o| o.abs() > r.grasp_offset_m);
-            Some((s.step, e.offset_m, off_centre))
+            (!off_centre).then_some((s.step, e.offset_m))
         })
         .collect();
-    let norm = |o: [f64; 2]| o[0].hypot(o[1]);
-    let mut out = Vec::new();
-    let mut in_run = false;
-    for (k, &(step, o, off_centre)) in placed.iter().enumerate() {
-        let big = norm(o) > r.stack_offset_m;
-        if !big {
-            in_run = false;
-            continue;
-        }
-        if in_run || off_centre {
-            continue;
-        }
-        let follows = placed[k + 1..].iter().all(|&(_, q, oc)| {
-            oc || (norm(q) >= norm(o) - 0.0005
-                && (o[0] * q[0] + o[1] * q[1]) >= 0.5 * norm(o) * norm(q))
-        });
-        if follows {
-            out.push(step);
-            in_run = true;
-        }
+    let Some(&(_, last)) = placed.last() else {
+        return Vec::new();
+    };
+    let norm = last[0].hypot(last[1]);
+    if norm <= r.stack_offset_m {
+        return Vec::new();
     }
-    out
+    let along: Vec<f64> = placed
+        .iter()
+        .map(|(_, o)| (o[0] * last[0] + o[1] * last[1]) / norm)
+        .collect();
+    let increments: Vec<f64> = along
+        .windows(2)
+        .map(|w| w[1] - w[0])
+        .filter(|d| *d > r.stack_offset_m / 4.0)
+        .collect();
+    let step = crate::perception::detection::median(increments)
+        .unwrap_or(norm)
+        .max(r.stack_offset_m / 2.0);
+    (0..along.len())
+        .find(|&i| {
+            along[i] >= step / 2.0 && along[i..].windows(2).all(|w| w[1] >= w[0] - step / 2.0)
+        })
+        .map(|i| vec![placed[i].0])
+        .unwrap_or_default()
 }

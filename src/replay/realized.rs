@@ -278,6 +278,28 @@ pub fn target_connections(spec: &TargetSpec) -> Vec<(usize, Option<usize>)> {
     out
 }
 
+/// `realized`'s pose expressed like `target`'s body frame: turned a quarter about its own z
+/// where the two name one footprint with swapped axes (`brick_4x2` for a `brick_2x4`), then
+/// to the symmetric twin nearest the target's orientation.
+pub fn aligned_pose(realized: &Brick, target: &Brick, catalog: &Catalog) -> Isometry3<f64> {
+    let (Some(r), Some(t)) = (
+        catalog.get(&realized.brick_type),
+        catalog.get(&target.brick_type),
+    ) else {
+        return realized.pose;
+    };
+    let mut rotation = realized.pose.rotation;
+    if (r.studs[0] >= r.studs[1]) != (t.studs[0] >= t.studs[1]) {
+        rotation *= crate::model::pose::rot_z(std::f64::consts::FRAC_PI_2);
+    }
+    let rotation = crate::perception::detection::closest_symmetric(
+        &rotation,
+        &target.pose.rotation,
+        yaw_symmetry_order(t.studs),
+    );
+    Isometry3::from_parts(realized.pose.translation, rotation)
+}
+
 /// Whether a target connection is realized accurately: both bricks realized and the upper's
 /// pose relative to the lower (the plate: the plate frame) within the `connection_*` tolerances
 /// of the target's.
@@ -292,27 +314,24 @@ pub fn connection_accurate(
     let Some(u) = realized[upper] else {
         return false;
     };
+    let u_pose = aligned_pose(u, &targets[upper], catalog);
     let (real_rel, target_rel) = match lower {
-        None => (u.pose, targets[upper].pose),
+        None => (u_pose, targets[upper].pose),
         Some(l) => {
             let Some(lr) = realized[l] else {
                 return false;
             };
             (
-                lr.pose.inverse() * u.pose,
+                aligned_pose(lr, &targets[l], catalog).inverse() * u_pose,
                 targets[l].pose.inverse() * targets[upper].pose,
             )
         }
     };
     let d = real_rel.translation.vector - target_rel.translation.vector;
-    let as_brick = |pose: Isometry3<f64>, b: &Brick| Brick { pose, ..b.clone() };
-    let (Some(g), Some(t)) = (
-        BrickGeometry::of(&as_brick(real_rel, u), catalog),
-        BrickGeometry::of(&as_brick(target_rel, &targets[upper]), catalog),
-    ) else {
-        return false;
-    };
-    let turned = yaw_difference_deg(g.long_yaw_deg, t.long_yaw_deg, g.order).max(g.tilt_deg);
+    let turned = real_rel
+        .rotation
+        .angle_to(&target_rel.rotation)
+        .to_degrees();
     d.xy().norm() <= settings.connection_xy_m
         && d.z.abs() <= settings.connection_dz_m
         && turned <= settings.connection_deg
@@ -389,6 +408,6 @@ mod tests {
         let d = |x, y| distance_to_footprint(&Vector3::new(x, y, 0.0), &pose, [2, 4], 0.016);
         assert_eq!(d(0.0, 0.0), 0.0);
         assert!((d(0.036, 0.0) - 0.02).abs() < 1e-12);
-        assert!((d(0.019, 0.035) - 0.005f64.hypot(0.003)).abs() < 1e-12);
+        assert!((d(0.019, 0.035) - 0.003f64.hypot(0.003)).abs() < 1e-12);
     }
 }

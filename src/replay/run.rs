@@ -216,8 +216,13 @@ fn final_bricks(
         .rev()
         .find(|t| t.state == State::Retreat)
         .map_or(end - 2_000_000_000, |t| t.t_ns);
+    let knocked_m = measure.settings.knocked_m;
     for (b, _) in measure.realized_between(from, end) {
-        if !assembly.iter().any(|a| a.name == b.name) {
+        let known = assembly.iter().any(|a| {
+            a.color == b.color
+                && (a.pose.translation.vector - b.pose.translation.vector).norm() <= knocked_m
+        });
+        if !known {
             assembly.push(b);
         }
     }

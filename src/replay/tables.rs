@@ -790,3 +790,37 @@ fn failure_row<'a>(id: &'a str, f: &'a Failure) -> Vec<Cell<'a>> {
         Cell::Str(&f.evidence),
     ]
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The committed schema files are what [`COLUMNS`] says (`DUPLO_WRITE_SCHEMAS=1` rewrites
+    /// them after a change of the columns).
+    #[test]
+    fn the_schema_files_match_the_columns() {
+        for (name, _, _) in COLUMNS {
+            let want = schema_json(name).unwrap();
+            let path = format!("{}/schemas/replay/{name}.json", env!("CARGO_MANIFEST_DIR"));
+            if std::env::var_os("DUPLO_WRITE_SCHEMAS").is_some() {
+                std::fs::write(&path, &want).unwrap();
+            }
+            let have = std::fs::read_to_string(&path).unwrap_or_default();
+            assert_eq!(
+                have, want,
+                "{path} is stale: rerun with DUPLO_WRITE_SCHEMAS=1"
+            );
+        }
+    }
+
+    #[test]
+    fn every_column_name_is_unique_within_its_table() {
+        for (name, _, columns) in COLUMNS {
+            let mut names: Vec<&str> = columns.iter().map(|c| c.0).collect();
+            names.sort_unstable();
+            let before = names.len();
+            names.dedup();
+            assert_eq!(names.len(), before, "{name}");
+        }
+    }
+}
