@@ -80,14 +80,30 @@ pub fn structural(
     catalog: &Catalog,
     settings: &ReplaySettings,
 ) -> Structural {
-    let in_area: Vec<Brick> = realized
+    let mut in_area: Vec<Brick> = realized
         .iter()
         .filter(|b| realized::in_assembly_area(b, spec))
         .cloned()
         .collect();
-    let main = realized::main_structure(&in_area, spec, catalog);
     let targets = realized::targets(spec);
-    let pairs = realized::match_to_targets(&in_area, &targets, catalog, settings);
+    let mut pairs = realized::match_to_targets(&in_area, &targets, catalog, settings);
+    // Bricks no view showed but a seated brick stands on: they are there (a brick does not sit
+    // seated on nothing), where the target puts them. Twice, for a hidden brick under a hidden
+    // brick.
+    for _ in 0..2 {
+        let hidden = hidden_supports(&in_area, &pairs, &targets, spec, catalog, settings);
+        if hidden.is_empty() {
+            break;
+        }
+        for t in hidden {
+            in_area.push(Brick {
+                name: format!("inferred {}", targets[t].name),
+                ..targets[t].clone()
+            });
+        }
+        pairs = realized::match_to_targets(&in_area, &targets, catalog, settings);
+    }
+    let main = realized::main_structure(&in_area, spec, catalog);
     let bricks: Vec<FinalBrick> = targets
         .iter()
         .enumerate()
@@ -142,6 +158,38 @@ pub fn structural(
         accurate_connections: accurate,
         bricks,
     }
+}
+
+/// The unmatched targets that a matched, seated (seat gap within `replay.seat_gap_m`) target
+/// brick of the layer above stands on.
+fn hidden_supports(
+    in_area: &[Brick],
+    pairs: &[Option<usize>],
+    targets: &[Brick],
+    spec: &TargetSpec,
+    catalog: &Catalog,
+    settings: &ReplaySettings,
+) -> Vec<usize> {
+    realized::target_connections(spec)
+        .into_iter()
+        .filter_map(|(upper, lower)| {
+            let lower = lower?;
+            if pairs[lower].is_some() {
+                return None;
+            }
+            let u = &in_area[pairs[upper]?];
+            let e = realized::error(u, &targets[upper], catalog)?;
+            let seated = e.seat_gap_m.abs() <= settings.seat_gap_m
+                && e.tilt_deg <= settings.tilt_deg
+                && settings.is_placed(e.xy_m, e.dz_m, e.yaw_deg);
+            seated.then_some(lower)
+        })
+        .fold(Vec::new(), |mut v, t| {
+            if !v.contains(&t) {
+                v.push(t);
+            }
+            v
+        })
 }
 
 impl Metrics {

@@ -33,7 +33,14 @@ pub struct Observation {
     pub tilt_deg: f64,
     pub gripper: GripperRelation,
     pub partial: bool,
+    /// Share of the brick's model the view saw.
+    pub visible_fraction: f64,
 }
+
+/// A view that saw less of a resting brick than this is not fused into its pose: a brick
+/// between two others shows only a strip of its sides, which fits the model at two places a
+/// stud apart.
+const MIN_VISIBLE_FRACTION: f64 = 0.3;
 
 /// A brick as seen over an interval: one track's observations fused.
 #[derive(Debug, Clone, PartialEq)]
@@ -120,6 +127,7 @@ impl Seen {
                     tilt_deg: d.tilt_deg,
                     gripper: d.gripper,
                     partial: d.partial,
+                    visible_fraction: d.visible_fraction,
                 });
             }
             tracker.drain_closed();
@@ -154,9 +162,12 @@ impl Seen {
         let frames = self.frames_between(from_ns, to_ns).max(1);
         let mut by_track: BTreeMap<u64, Vec<&Observation>> = BTreeMap::new();
         for o in self.observations_between(from_ns, to_ns) {
-            if let (Some(id), false, false) =
-                (o.track, o.partial, o.gripper == GripperRelation::Held)
-            {
+            if let (Some(id), false, false, true) = (
+                o.track,
+                o.partial,
+                o.gripper == GripperRelation::Held,
+                o.visible_fraction >= MIN_VISIBLE_FRACTION,
+            ) {
                 by_track.entry(id).or_default().push(o);
             }
         }

@@ -31,6 +31,9 @@ use super::signals::{Sample, Signals};
 const DESCENT_MIN_DROP_M: f64 = 0.010;
 /// … while moving it sideways by less than this (m).
 const DESCENT_MAX_SIDEWAYS_M: f64 = 0.005;
+/// A run of motion is widened over ramps whose joint change is above this fraction of the
+/// still threshold.
+const RAMP_FRACTION: f64 = 1e-3;
 /// A motion is split where its joint speed dips under this fraction of its peak.
 const SPLIT_FRACTION: f64 = 0.01;
 
@@ -398,7 +401,10 @@ pub fn debug_motions(samples: &[Sample], still: f64) -> Vec<(i64, i64, f64, f64,
 
 fn arm_motions(samples: &[Sample], still: f64) -> Vec<Motion> {
     let moving: Vec<bool> = samples.iter().map(|s| s.joint_step_rad > still).collect();
-    let mut runs = runs_of(&moving);
+    let mut runs: Vec<(usize, usize)> = runs_of(&moving)
+        .into_iter()
+        .map(|(a, b)| extend_ramps(samples, a, b, still * RAMP_FRACTION))
+        .collect();
     runs = runs
         .into_iter()
         .flat_map(|(a, b)| split_at_dips(samples, a, b))
@@ -406,6 +412,20 @@ fn arm_motions(samples: &[Sample], still: f64) -> Vec<Motion> {
     runs.into_iter()
         .map(|(a, b)| motion(samples, a, b))
         .collect()
+}
+
+/// Widens a moving run over the ramps at its ends: the samples just before and after it whose
+/// joint change is under the still threshold yet above `floor` and shrinks away from the run
+/// (a minimum-jerk move's first and last few milliseconds).
+fn extend_ramps(samples: &[Sample], mut a: usize, mut b: usize, floor: f64) -> (usize, usize) {
+    let step = |i: usize| samples[i].joint_step_rad;
+    while a > 1 && step(a - 1) > floor && step(a - 1) <= step(a) {
+        a -= 1;
+    }
+    while b + 1 < samples.len() && step(b + 1) > floor && step(b + 1) <= step(b) {
+        b += 1;
+    }
+    (a, b)
 }
 
 /// The fingers' motions.

@@ -1,13 +1,16 @@
 """Copies an MCAP with the mcap package, leaving out the topics under the given prefixes and the
 generator's verdicts (`faults`, `status`, `reason`) from the `duplo` metadata: a recording as a
-robot would have made it. Usage: mcap_strip.py IN OUT PREFIX... ; prints JSON of what it kept."""
+robot would have made it. Usage: mcap_strip.py IN OUT PREFIX... ; a PREFIX of the form @NAME
+leaves out the attachment NAME instead. Prints JSON of what it kept."""
 import json
 import sys
 
 from mcap.reader import make_reader
 from mcap.writer import Writer
 
-src, dst, prefixes = sys.argv[1], sys.argv[2], sys.argv[3:]
+src, dst, args = sys.argv[1], sys.argv[2], sys.argv[3:]
+prefixes = [a for a in args if not a.startswith("@")]
+no_attachments = {a[1:] for a in args if a.startswith("@")}
 dropped = lambda topic: any(topic.startswith(p) for p in prefixes)
 kept = {}
 with open(src, "rb") as f, open(dst, "wb") as out:
@@ -27,6 +30,8 @@ with open(src, "rb") as f, open(dst, "wb") as out:
         kept[ch.topic] = kept.get(ch.topic, 0) + 1
     f.seek(0)
     for a in make_reader(f).iter_attachments():
+        if a.name in no_attachments:
+            continue
         w.add_attachment(a.create_time, a.log_time, a.name, a.media_type, a.data)
     f.seek(0)
     for m in make_reader(f).iter_metadata():

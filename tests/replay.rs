@@ -1,0 +1,351 @@
+//! `duplo-batch replay` end to end on the fixture recordings: the five tables against their
+//! schema files (read back by pyarrow), phases inferred without `/assembly/event` against the
+//! recorded events, a copy without `/gt/*`, events or the generator's verdicts (written by the
+//! `mcap` package) replayed, the fixtures' injected faults against replay's labels, and the exact
+//! message of each broken input.
+
+mod common;
+
+use std::collections::BTreeMap;
+
+use common::{peer_json, run, stderr, stdout};
+use duplo_batch::ingest::{self, OpenOptions};
+use duplo_batch::perception::command::choose_pipeline;
+use duplo_batch::replay::phases::{State, Timeline};
+use duplo_batch::replay::run::recorded_events;
+use duplo_batch::replay::signals::Signals;
+use serde_json::Value;
+
+const FIXTURES: [&str; 4] = [
+    "tier1-ur5-clean",
+    "tier2-panda-missed-grasp",
+    "tier3-panda-offcenter-offset",
+    "tier3-ur5-tilt-insertion",
+];
+
+fn fixture(name: &str) -> String {
+    format!(
+        "{}/datasets/fixtures/{name}.mcap",
+        env!("CARGO_MANIFEST_DIR")
+    )
+}
+
+fn tables(dir: &std::path::Path) -> BTreeMap<String, Value> {
+    peer_json(
+        "pyarrow",
+        "peers/replay_tables.py",
+        &[dir.to_str().unwrap()],
+    )
+}
+
+/// A copy of `name` without the topics under `drop` (and the generator's verdicts), written by
+/// the `mcap` package.
+fn stripped(name: &str, dir: &std::path::Path, drop: &[&str]) -> String {
+    let out = dir.join(format!("{name}-stripped.mcap"));
+    let src = fixture(name);
+    let mut args = vec![src.as_str(), out.to_str().unwrap()];
+    args.extend_from_slice(drop);
+    let _: BTreeMap<String, u64> = peer_json("mcap", "peers/mcap_strip.py", &args);
+    out.display().to_string()
+}
+
+fn replay_json(log: &str, out: &std::path::Path, extra: &[&str]) -> Value {
+    let mut args = vec!["replay", log, "-o", out.to_str().unwrap(), "--json", "-q"];
+    args.extend_from_slice(extra);
+    let o = run(&args);
+    assert!(o.status.success(), "{}", stderr(&o));
+    serde_json::from_str(&stdout(&o)).unwrap()
+}
+
+#[test]
+fn replay_writes_the_five_tables_as_their_schema_files_say_with_the_run_id_on_every_row() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("r");
+    let o = run(&[
+        "replay",
+        &fixture("tier3-panda-offcenter-offset"),
+        "-o",
+        out.to_str().unwrap(),
+        "--quiet",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = stdout(&o);
+    assert!(text.contains("6 steps, phases from events"), "{text}");
+    assert!(
+        text.contains("off_center_closure, small_part_tilt"),
+        "{text}"
+    );
+    assert!(
+        text.contains("success yes · execution accuracy 0.33"),
+        "{text}"
+    );
+    let run_id = text
+        .lines()
+        .next()
+        .and_then(|l| l.strip_prefix("run "))
+        .and_then(|l| l.split(' ').next())
+        .unwrap()
+        .to_string();
+    let t = tables(&out);
+    for (name, _, _) in duplo_batch::replay::tables::COLUMNS {
+        let schema: Value = serde_json::from_str(
+            &std::fs::read_to_string(format!(
+                "{}/schemas/replay/{name}.json",
+                env!("CARGO_MANIFEST_DIR")
+            ))
+            .unwrap(),
+        )
+        .unwrap();
+        let got: Vec<(String, bool)> = t[name]["columns"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|c| (c[0].as_str().unwrap().to_string(), c[2].as_bool().unwrap()))
+            .collect();
+        let want: Vec<(String, bool)> = schema["columns"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|c| {
+                (
+                    c["name"].as_str().unwrap().to_string(),
+                    c["nullable"].as_bool().unwrap(),
+                )
+            })
+            .collect();
+        assert_eq!(got, want, "{name}");
+        let ids = t[name]["run_ids"].as_array().unwrap();
+        assert_eq!(ids.len(), 1, "{name}");
+        assert!(ids[0].as_str().unwrap().starts_with(&run_id), "{name}");
+        assert_eq!(t[name]["meta"]["duplo.schema_version"], "1", "{name}");
+        assert!(!out.join(format!("{name}.parquet.tmp")).exists());
+    }
+    assert_eq!(t["runs"]["rows"], 1);
+    assert_eq!(t["steps"]["rows"], 6);
+    assert_eq!(t["bricks"]["rows"], 5);
+    assert_eq!(t["runs"]["row"]["phase_source"], "events");
+    assert_eq!(t["runs"]["row"]["robot"], "panda");
+    assert_eq!(t["runs"]["row"]["tier"], "3");
+    assert_eq!(t["steps"]["outcomes"][0][2], "off_center_closure");
+    assert_eq!(
+        t["steps"]["outcomes"][0][3],
+        "off_center_closure,small_part_tilt"
+    );
+}
+
+#[test]
+fn inferred_phases_are_within_100_ms_of_the_recorded_events_on_every_fixture() {
+    for name in FIXTURES {
+        let rec = ingest::open(fixture(name), &OpenOptions::default()).unwrap();
+        let (pipeline, _) = choose_pipeline(&rec, None, &[]).unwrap();
+        let signals = Signals::read(&rec, &pipeline, None, &mut Vec::new()).unwrap();
+        let events = recorded_events(&rec, &pipeline).unwrap();
+        let truth = Timeline::from_events(&events, signals.end_ns());
+        let inferred = Timeline::infer(&signals, &pipeline.replay);
+        let key =
+            |t: &duplo_batch::replay::phases::Transition| (t.step, t.attempt, t.state, t.result);
+        let want: Vec<_> = truth.transitions.iter().map(key).collect();
+        let got: Vec<_> = inferred.transitions.iter().map(key).collect();
+        assert_eq!(got, want, "{name}");
+        for (a, b) in truth.transitions.iter().zip(&inferred.transitions) {
+            // The first PERCEIVE is the one transition the robot's motion cannot show: it
+            // stands still through PLAN and PERCEIVE.
+            if a.step == 0 && a.attempt == 1 && a.state == State::Perceive {
+                continue;
+            }
+            let dt_ms = (b.t_ns - a.t_ns).abs() as f64 / 1e6;
+            assert!(dt_ms <= 100.0, "{name}: {:?} off by {dt_ms} ms", key(a));
+        }
+        for (what, x, y) in [
+            ("planning", inferred.planning_s(), truth.planning_s()),
+            (
+                "manipulation",
+                inferred.manipulation_s(),
+                truth.manipulation_s(),
+            ),
+        ] {
+            assert!(((x - y) / y).abs() < 0.01, "{name}: {what} {x} s vs {y} s");
+        }
+    }
+}
+
+#[test]
+fn a_recording_without_truth_events_or_verdicts_replays_to_the_same_labels() {
+    let dir = tempfile::tempdir().unwrap();
+    for name in ["tier2-panda-missed-grasp", "tier3-panda-offcenter-offset"] {
+        let robot_only = stripped(name, dir.path(), &["/gt/", "/assembly/event"]);
+        let with = replay_json(&fixture(name), &dir.path().join("a"), &[]);
+        let without = replay_json(&robot_only, &dir.path().join("b"), &[]);
+        assert_eq!(with["phase_source"], "events");
+        assert_eq!(without["phase_source"], "inferred");
+        let labels = |v: &Value| -> Vec<(u64, Value)> {
+            v["steps"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|s| (s["step"].as_u64().unwrap(), s["labels"].clone()))
+                .collect()
+        };
+        assert_eq!(labels(&with), labels(&without), "{name}");
+        for k in [
+            "success",
+            "execution_accuracy",
+            "stability_violation_rate",
+            "completion",
+        ] {
+            assert_eq!(with[k], without[k], "{name}: {k}");
+        }
+        let warned = without["warnings"].as_array().unwrap();
+        assert!(
+            warned.iter().any(|w| w
+                .as_str()
+                .unwrap()
+                .contains("/assembly/event is not recorded")),
+            "{warned:?}"
+        );
+        // Evaluation needs the truth, and says so.
+        let o = run(&[
+            "replay",
+            &robot_only,
+            "-o",
+            dir.path().join("c").to_str().unwrap(),
+            "--evaluate",
+            "-q",
+        ]);
+        assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+        assert!(
+            stderr(&o).contains(
+                "--evaluate needs /gt/bricks and /assembly/event, which the recording lacks"
+            ),
+            "{}",
+            stderr(&o)
+        );
+    }
+}
+
+/// The fixtures' injected faults (datasets/fixtures/fixtures.txt) as replay's evaluation scores
+/// them: every label replay gives is the truth's, and it finds four of the five faults (the one
+/// missed: the tilted blue 2x2 on the blue 4x2 of tier3-ur5-tilt-insertion, which perception
+/// does not split from the brick under it).
+#[test]
+fn the_fixtures_faults_are_labelled_and_nothing_else_is() {
+    let dir = tempfile::tempdir().unwrap();
+    let (mut found, mut faults) = (0, 0);
+    for name in FIXTURES {
+        let v = replay_json(&fixture(name), &dir.path().join(name), &["--evaluate"]);
+        let e = &v["evaluation"];
+        for s in e["steps"].as_array().unwrap() {
+            let (truth, predicted) = (&s["truth"], &s["predicted"]);
+            if !predicted.is_null() {
+                assert_eq!(predicted, truth, "{name}: step {}", s["step"]);
+            }
+            if !truth.is_null() {
+                faults += 1;
+                found += usize::from(predicted == truth);
+            }
+        }
+        for m in e["metrics"].as_array().unwrap() {
+            let (r, t) = (m["replay"].as_f64().unwrap(), m["truth"].as_f64().unwrap());
+            match m["name"].as_str().unwrap() {
+                "planning_time_s" | "manipulation_time_s" => {
+                    assert!(((r - t) / t).abs() < 0.01, "{name}: {m}")
+                }
+                "success" | "stability_violation_rate" => assert_eq!(r, t, "{name}: {m}"),
+                _ => {}
+            }
+        }
+    }
+    assert_eq!(faults, 5);
+    assert!(found >= 4, "{found} of {faults} faults labelled");
+    let v = replay_json(&fixture("tier3-panda-offcenter-offset"), dir.path(), &[]);
+    let first = &v["steps"][0]["labels"];
+    assert_eq!(
+        first,
+        &serde_json::json!(["off_center_closure", "small_part_tilt"])
+    );
+}
+
+#[test]
+fn bad_input_is_one_line_naming_what_is_wrong_and_what_can_still_be_done_is() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("o");
+    let no_joints = stripped("tier1-ur5-clean", dir.path(), &["/joint_states"]);
+    let o = run(&["replay", &no_joints, "-o", out.to_str().unwrap(), "-q"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert_eq!(
+        stderr(&o).trim_end(),
+        format!(
+            "error: {no_joints}: topic /joint_states is missing or empty; it is needed for the TCP, the gripper opening and every step's phases"
+        )
+    );
+    let no_spec = dir.path().join("no-spec.mcap");
+    let _: BTreeMap<String, u64> = peer_json(
+        "mcap",
+        "peers/mcap_strip.py",
+        &[
+            fixture("tier1-ur5-clean").as_str(),
+            no_spec.to_str().unwrap(),
+            "@target.yaml",
+        ],
+    );
+    let o = run(&[
+        "replay",
+        no_spec.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "-q",
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert_eq!(
+        stderr(&o).trim_end(),
+        format!(
+            "error: {}: no target spec: the recording has no target.yaml attachment; give one with --spec",
+            no_spec.display()
+        )
+    );
+    let spec = format!(
+        "{}/datasets/structures/tier1/task_001.yaml",
+        env!("CARGO_MANIFEST_DIR")
+    );
+    let o = run(&[
+        "replay",
+        no_spec.to_str().unwrap(),
+        "--spec",
+        &spec,
+        "-o",
+        out.to_str().unwrap(),
+        "-q",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let o = run(&[
+        "replay",
+        &fixture("tier1-ur5-clean"),
+        "--spec",
+        "nope.yaml",
+        "-q",
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        stderr(&o).starts_with("error: nope.yaml: cannot read:"),
+        "{}",
+        stderr(&o)
+    );
+    // A recording cut in the middle of a step: what was recorded is replayed, the step is cut.
+    let bytes = std::fs::read(fixture("tier1-ur5-clean")).unwrap();
+    let cut = dir.path().join("cut.mcap");
+    std::fs::write(&cut, &bytes[..bytes.len() * 3 / 4]).unwrap();
+    let o = run(&[
+        "replay",
+        cut.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "-q",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let err = stderr(&o);
+    assert!(err.contains("the recording ends inside the step"), "{err}");
+    assert!(stdout(&o).contains(" cut "), "{}", stdout(&o));
+    let t = tables(&out);
+    let outcomes = t["steps"]["outcomes"].as_array().unwrap();
+    assert_eq!(outcomes.last().unwrap()[1], "cut", "{outcomes:?}");
+}
