@@ -138,7 +138,7 @@ fn inferred_phases_are_within_100_ms_of_the_recorded_events_on_every_fixture() {
     for name in FIXTURES {
         let rec = ingest::open(fixture(name), &OpenOptions::default()).unwrap();
         let (pipeline, _) = choose_pipeline(&rec, None, &[]).unwrap();
-        let signals = Signals::read(&rec, &pipeline, None, &mut Vec::new()).unwrap();
+        let signals = Signals::read(&rec, &pipeline, &mut Vec::new()).unwrap();
         let events = recorded_events(&rec, &pipeline).unwrap();
         let truth = Timeline::from_events(&events, signals.end_ns());
         let inferred = Timeline::infer(&signals, &pipeline.replay);

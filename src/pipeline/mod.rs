@@ -5,8 +5,8 @@
 //! validation and `--set KEY=VALUE` overrides. Each key's meaning is documented on its field
 //! here and, with the reason for its value, in a comment above it in the shipped files.
 //!
-//! No command reads a pipeline file yet (`perceive` and `replay` will, with `--pipeline FILE`
-//! and `--set`); [`Pipeline::for_robot`] is the default they will fall back on.
+//! `perceive` and `replay` read one (`--pipeline FILE`, `--set`); [`Pipeline::for_robot`] is the
+//! default they fall back on, by the robot the recording's metadata names.
 //!
 //! A file is read with [`crate::model::yaml::parse_yaml`] (located errors, unknown keys named
 //! with the closest known one); every struct denies unknown fields. `topics` and `frames` may

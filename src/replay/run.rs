@@ -93,6 +93,8 @@ pub fn replay(
         Some(s) => s.clone(),
         None => recorded_spec(rec, catalog)?,
     };
+    let mut signal_warnings = Vec::new();
+    let signals = Signals::read(rec, pipeline, &mut signal_warnings);
     let ctx = match Context::new(rec, pipeline) {
         Ok(ctx) => Some(ctx),
         Err(e @ PerceptionError::NoFrames { .. }) => {
@@ -105,7 +107,11 @@ pub fn replay(
         }
         Err(e) => return Err(e.into()),
     };
-    let signals = Signals::read(rec, pipeline, ctx.as_ref().map(|c| &c.tf), &mut warnings)?;
+    let mut signals = signals?;
+    warnings.append(&mut signal_warnings);
+    if let Some(ctx) = &ctx {
+        signals.check_against(&ctx.tf, pipeline);
+    }
     let events = if options.ignore_events {
         Vec::new()
     } else {

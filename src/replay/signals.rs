@@ -60,7 +60,6 @@ impl Signals {
     pub fn read(
         rec: &Recording,
         pipeline: &Pipeline,
-        tf: Option<&TfBuffer>,
         warnings: &mut Vec<Warning>,
     ) -> Result<Signals, ReplayError> {
         let topic = &pipeline.topics.joint_states;
@@ -143,11 +142,16 @@ impl Signals {
             });
         }
         note_gaps(rec, topic, &samples, warnings);
-        let tf_max_error_m = tf.and_then(|tf| tf_error(&samples, tf, pipeline));
         Ok(Signals {
             samples,
-            tf_max_error_m,
+            tf_max_error_m: None,
         })
+    }
+
+    /// Checks the kinematic TCP against `/tf` (tool0 with the gripper's offset), setting
+    /// [`Signals::tf_max_error_m`].
+    pub fn check_against(&mut self, tf: &TfBuffer, pipeline: &Pipeline) {
+        self.tf_max_error_m = tf_error(&self.samples, tf, pipeline);
     }
 
     /// Index of the last sample at or before `t_ns` (the first when `t_ns` is earlier).
