@@ -125,6 +125,15 @@ impl<'a> Context<'a> {
     /// Reads TF and pairs the RGB-D frames of `rec` under `pipeline`.
     pub fn new(rec: &'a Recording, pipeline: &'a Pipeline) -> Result<Context<'a>, PerceptionError> {
         let tf = TfBuffer::from_recording(rec, pipeline.tf_options())?;
+        Context::with_tf(rec, pipeline, tf)
+    }
+
+    /// Pairs the RGB-D frames of `rec` under `pipeline`, with TF already read.
+    pub fn with_tf(
+        rec: &'a Recording,
+        pipeline: &'a Pipeline,
+        tf: TfBuffer,
+    ) -> Result<Context<'a>, PerceptionError> {
         let rgbd = RgbdIndex::build(rec, &pipeline.rgbd_options())?;
         if rgbd.pairs().is_empty() {
             return Err(PerceptionError::NoFrames {

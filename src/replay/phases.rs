@@ -280,10 +280,10 @@ impl Timeline {
     /// last attempt's).
     pub fn phase(&self, step: usize, state: State, attempt: Option<u32>) -> Option<Phase> {
         let phases = self.phases();
-        let of_step = phases.iter().filter(|p| p.step == step && p.state == state);
+        let mut of_step = phases.iter().filter(|p| p.step == step && p.state == state);
         match attempt {
-            Some(a) => of_step.filter(|p| p.attempt == a).next().cloned(),
-            None => of_step.last().cloned(),
+            Some(a) => of_step.find(|p| p.attempt == a).cloned(),
+            None => of_step.next_back().cloned(),
         }
     }
 
@@ -384,21 +384,6 @@ struct Motion {
 }
 
 /// The arm's motions (see the module doc for where one starts and ends).
-pub fn debug_motions(samples: &[Sample], still: f64) -> Vec<(i64, i64, f64, f64, bool)> {
-    arm_motions(samples, still)
-        .iter()
-        .map(|m| {
-            (
-                m.start_ns,
-                m.end_ns,
-                samples[m.from].tcp.translation.z,
-                samples[m.to].tcp.translation.z,
-                is_descent(samples, m),
-            )
-        })
-        .collect()
-}
-
 fn arm_motions(samples: &[Sample], still: f64) -> Vec<Motion> {
     let moving: Vec<bool> = samples.iter().map(|s| s.joint_step_rad > still).collect();
     let mut runs: Vec<(usize, usize)> = runs_of(&moving)
@@ -568,14 +553,9 @@ impl<'a> Inference<'a> {
         self.push(first.t_ns, 0, 1, State::Plan, Outcome::Ok);
         let mut idle_since = first.t_ns;
         let mut step = 0usize;
-        loop {
-            match self.step(step, idle_since) {
-                Some(retreat_end) => {
-                    idle_since = retreat_end;
-                    step += 1;
-                }
-                None => break,
-            }
+        while let Some(retreat_end) = self.step(step, idle_since) {
+            idle_since = retreat_end;
+            step += 1;
         }
         self.finish()
     }

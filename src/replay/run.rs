@@ -12,7 +12,7 @@ use crate::msg::ExecutionEvent;
 use crate::perception::run::{Context, PerceptionError};
 use crate::pipeline::Pipeline;
 use crate::progress::Progress;
-use crate::sync::typed_series;
+use crate::sync::{Series, typed_series};
 
 use super::error::{ReplayError, Warning};
 use super::evidence::{Measure, StepEvidence};
@@ -80,6 +80,38 @@ pub fn recorded_events(
         .collect())
 }
 
+/// The small streams replay reads whole, taken in one pass over the recording.
+struct Streams {
+    tf: crate::sync::TfBuffer,
+    joints: Vec<(i64, crate::msg::JointState)>,
+    events: Vec<(i64, ExecutionEvent)>,
+}
+
+/// `/tf` and `/tf_static`, `/joint_states` and `/assembly/event` (the pipeline's topics) in one
+/// pass: each pass over a recording decompresses every chunk that holds any of its topics.
+fn read_streams(rec: &Recording, pipeline: &Pipeline) -> Result<Streams, ReplayError> {
+    let mut joints = Series::<crate::msg::JointState>::new(rec, &pipeline.topics.joint_states)?;
+    let mut events = Series::<ExecutionEvent>::new(rec, &pipeline.topics.event)?;
+    let also = [
+        pipeline.topics.joint_states.clone(),
+        pipeline.topics.event.clone(),
+    ];
+    let tf = crate::sync::TfBuffer::from_recording_and(
+        rec,
+        pipeline.tf_options(),
+        &also,
+        |channel, t, data| {
+            joints.take(rec, channel, t, data)?;
+            events.take(rec, channel, t, data)
+        },
+    )?;
+    Ok(Streams {
+        tf,
+        joints: joints.finish(),
+        events: events.finish(),
+    })
+}
+
 /// Replays `rec` (see the module doc).
 pub fn replay(
     rec: &Recording,
@@ -93,9 +125,8 @@ pub fn replay(
         Some(s) => s.clone(),
         None => recorded_spec(rec, catalog)?,
     };
-    let mut signal_warnings = Vec::new();
-    let signals = Signals::read(rec, pipeline, &mut signal_warnings);
-    let ctx = match Context::new(rec, pipeline) {
+    let streams = read_streams(rec, pipeline)?;
+    let ctx = match Context::with_tf(rec, pipeline, streams.tf) {
         Ok(ctx) => Some(ctx),
         Err(e @ PerceptionError::NoFrames { .. }) => {
             warnings.push(Warning {
@@ -107,15 +138,14 @@ pub fn replay(
         }
         Err(e) => return Err(e.into()),
     };
-    let mut signals = signals?;
-    warnings.append(&mut signal_warnings);
+    let mut signals = Signals::from_series(rec, pipeline, &streams.joints, &mut warnings)?;
     if let Some(ctx) = &ctx {
         signals.check_against(&ctx.tf, pipeline);
     }
-    let events = if options.ignore_events {
+    let events: Vec<ExecutionEvent> = if options.ignore_events {
         Vec::new()
     } else {
-        recorded_events(rec, pipeline)?
+        streams.events.into_iter().map(|(_, e)| e).collect()
     };
     let timeline = if events.is_empty() {
         if !options.ignore_events {

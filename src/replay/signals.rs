@@ -62,8 +62,18 @@ impl Signals {
         pipeline: &Pipeline,
         warnings: &mut Vec<Warning>,
     ) -> Result<Signals, ReplayError> {
+        let series = typed_series::<JointState>(rec, &pipeline.topics.joint_states)?;
+        Signals::from_series(rec, pipeline, &series, warnings)
+    }
+
+    /// From the decoded `/joint_states` messages (log time, message) of `rec`.
+    pub fn from_series(
+        rec: &Recording,
+        pipeline: &Pipeline,
+        series: &[(i64, JointState)],
+        warnings: &mut Vec<Warning>,
+    ) -> Result<Signals, ReplayError> {
         let topic = &pipeline.topics.joint_states;
-        let series = typed_series::<JointState>(rec, topic)?;
         if series.is_empty() {
             return Err(ReplayError::MissingTopic {
                 path: rec.path().to_path_buf(),

@@ -35,5 +35,5 @@ pub use rgbd::{
     FrameMeta, ImageKind, Intrinsics, IntrinsicsPolicy, Pairing, PairingReport, RgbdFrame,
     RgbdIndex, RgbdOptions, RgbdPair, Unpaired, pair_by_stamp,
 };
-pub use series::typed_series;
+pub use series::{Series, typed_series};
 pub use tf::{TfBuffer, TfError, TfKind, TfOptions, TfReport};

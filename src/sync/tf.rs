@@ -246,6 +246,17 @@ impl TfBuffer {
     /// (`tf2_msgs/TFMessage`). Rejected transforms and undecodable messages are counted in
     /// [`TfBuffer::report`]; a read error of the recording is the error.
     pub fn from_recording(rec: &Recording, options: TfOptions) -> Result<Self, SyncError> {
+        Self::from_recording_and(rec, options, &[], |_, _, _| Ok(()))
+    }
+
+    /// [`TfBuffer::from_recording`], handing every message of `also` (other topics) to `visit`
+    /// (channel index, log time, data) in the same pass over the recording.
+    pub fn from_recording_and(
+        rec: &Recording,
+        options: TfOptions,
+        also: &[String],
+        mut visit: impl FnMut(usize, i64, &[u8]) -> Result<(), SyncError>,
+    ) -> Result<Self, SyncError> {
         let mut buffer = Self::new(options);
         let topics = [
             buffer.options.tf_topic.clone(),
@@ -268,14 +279,16 @@ impl TfBuffer {
                 None
             });
         }
+        let mut wanted = topics.to_vec();
+        wanted.extend(also.iter().cloned());
         let filter = ReadFilter {
-            topics: topics.to_vec(),
+            topics: wanted,
             ..ReadFilter::all()
         };
         rec.messages(&filter).try_for_each_ref(|m| {
             let ch = &rec.channels()[m.channel];
             let Some(Some(format)) = formats.get(m.channel) else {
-                return Ok::<(), SyncError>(());
+                return visit(m.channel, m.log_time_ns, m.data);
             };
             buffer.report.messages += 1;
             match TfMessage::decode(m.data, *format) {
