@@ -246,7 +246,7 @@ impl Measure<'_> {
             }
             None => (Vec::new(), Vec::new()),
         };
-        let place = self.place(step, grasps.last(), state);
+        let place = self.place(step, grasps.last(), state, &before);
         let end = self.timeline.step_end(step, self.settings);
         let idle_s = if end == StepEnd::TimedOut {
             (self.timeline.end_ns - of_step.last().map_or(start_ns, |t| t.t_ns)) as f64 / 1e9
@@ -397,7 +397,15 @@ impl Measure<'_> {
         })
     }
 
-    fn place(&self, step: usize, grasp: Option<&Grasp>, state: &[Brick]) -> Option<Place> {
+    /// The placement of `step`: in the assembly, the brick new in `state` (not in `before`)
+    /// nearest the release point; elsewhere (a staging move), the brick seen nearest it.
+    fn place(
+        &self,
+        step: usize,
+        grasp: Option<&Grasp>,
+        state: &[Brick],
+        before: &[Brick],
+    ) -> Option<Place> {
         let release = self.timeline.phase(step, State::Release, None)?;
         let tcp = self.signals.at(release.start_ns)?.tcp;
         let plate_from_base = self.base_from_plate.inverse();
@@ -426,6 +434,7 @@ impl Measure<'_> {
         };
         let placed = realized
             .iter()
+            .filter(|b| !in_assembly || !before.iter().any(|o| o.name == b.name))
             .filter(|b| near(b) <= PLACE_RADIUS_M)
             .filter(|b| carried.is_none_or(|c| c.color == b.color))
             .min_by(|a, b| near(a).total_cmp(&near(b)))

@@ -6,7 +6,7 @@
 //! press that knocked bricks off before the stability violations it leaves. Where the evidence
 //! is missing (no perceived brick, no frames), the label is `unknown`, never a guess.
 
-use crate::model::TargetSpec;
+use crate::model::{Catalog, TargetSpec};
 use crate::pipeline::ReplaySettings;
 use crate::plan::{PlanConfig, check_placement};
 
@@ -35,10 +35,10 @@ pub enum Label {
 pub const CAUSE_ORDER: [Label; 13] = [
     Label::PerceptionError,
     Label::MissedGrasp,
-    Label::InfeasibleStep,
     Label::OffCenterClosure,
     Label::HighGraspPoint,
     Label::GraspSlip,
+    Label::InfeasibleStep,
     Label::SmallPartTilt,
     Label::IncompleteInsertion,
     Label::InaccurateStack,
@@ -141,16 +141,20 @@ const MM: f64 = 1e3;
 pub fn label_steps(
     steps: &[StepEvidence],
     spec: &TargetSpec,
+    catalog: &Catalog,
     units: &[(usize, Vec<usize>)],
     settings: &ReplaySettings,
 ) -> Vec<Failure> {
     let mut out = Vec::new();
     let stack_starts = inaccurate_stack_starts(steps, settings);
     let mut placed_targets: Vec<usize> = Vec::new();
+    // The planner's re-check needs every earlier placement's target: once one is unknown (its
+    // brick unseen), what stood there is not known, and the check is not made.
+    let mut order_known = true;
     for s in steps {
         let mut labels = Vec::new();
-        grasp_labels(s, settings, &mut labels);
-        if let Some(f) = infeasible(s, spec, units, &placed_targets) {
+        grasp_labels(s, settings, catalog, &mut labels);
+        if order_known && let Some(f) = infeasible(s, spec, units, &placed_targets) {
             labels.push(f);
         }
         carry_labels(s, settings, &mut labels);
@@ -203,8 +207,12 @@ pub fn label_steps(
         }
         mark_primary(&mut labels, &s.brick);
         out.extend(labels);
-        if let Some(t) = s.place.as_ref().and_then(|p| p.target) {
-            placed_targets.extend(unit_of(t, units));
+        match s.place.as_ref() {
+            Some(p) if p.in_assembly => match p.target {
+                Some(t) => placed_targets.extend(unit_of(t, units)),
+                None => order_known = false,
+            },
+            _ => {}
         }
     }
     out
@@ -230,9 +238,32 @@ fn mark_primary(labels: &mut [Failure], brick: &str) {
     }
 }
 
-fn grasp_labels(s: &StepEvidence, r: &ReplaySettings, out: &mut Vec<Failure>) {
+/// How far beyond the reach of the brick the step finally grasped a failed closure was: its
+/// distance from that brick's centre less the brick's half diagonal (m). A miss aimed at the
+/// brick closes within a few centimetres of it; a closure on something else is farther.
+fn reach_beyond(g: &super::evidence::Grasp, brick: &super::observe::SeenBrick, catalog: &Catalog) -> f64 {
+    let d = (g.tcp.translation.vector - brick.base_pose.translation.vector)
+        .xy()
+        .norm();
+    let half_diagonal = catalog.get(&brick.brick_type).map_or(0.0, |t| {
+        (t.studs[0] as f64).hypot(t.studs[1] as f64) * catalog.stud_pitch_m / 2.0
+    });
+    (d - half_diagonal).max(0.0)
+}
+
+fn grasp_labels(s: &StepEvidence, r: &ReplaySettings, catalog: &Catalog, out: &mut Vec<Failure>) {
+    let grasped = s
+        .grasps
+        .iter()
+        .rev()
+        .find(|g| !g.empty)
+        .and_then(|g| g.brick.as_ref());
     for g in s.grasps.iter().filter(|g| g.empty) {
-        let label = match g.clearance_m {
+        let clearance = match grasped {
+            Some(b) => Some(reach_beyond(g, b, catalog)),
+            None => g.clearance_m,
+        };
+        let label = match clearance {
             None => {
                 out.push(failure(
                     s,
@@ -373,19 +404,10 @@ fn place_labels(s: &StepEvidence, r: &ReplaySettings, out: &mut Vec<Failure>) {
     if s.end != StepEnd::Completed {
         return;
     }
+    // No view of the released brick: nothing to say about its placement (the steps table
+    // shows it without tilt or seat gap; a step that did complete is not a failure for lack
+    // of a view).
     let Some(tilt) = p.tilt_deg else {
-        if !p.in_assembly {
-            return;
-        }
-        out.push(failure(
-            s,
-            Label::Unknown,
-            None,
-            None,
-            "",
-            p.t_ns,
-            "no view of the brick where it was released".to_string(),
-        ));
         return;
     };
     if tilt > r.tilt_deg {

@@ -12,7 +12,8 @@
 //! - **Connections**: a brick rests on the lattice when its yaw is within 8° of the grid's, its
 //!   centre within 4 mm of the snapped position and its lowest corner within one stud of its seat;
 //!   it connects to the bricks of the layer below whose footprints overlap its own (layer 0: the
-//!   plate). The main structure is what connects to the plate; a brick in the assembly area
+//!   plate; a brick on the lattice over nothing seen stands on a brick no view showed). The main
+//!   structure is what connects to the plate; a brick in the assembly area
 //!   (the target's footprint grown by four studs) outside it is a stability violation.
 
 use nalgebra::{Isometry3, Point3, Vector3};
@@ -246,13 +247,15 @@ pub fn main_structure(bricks: &[Brick], spec: &TargetSpec, catalog: &Catalog) ->
             if connected[i] {
                 continue;
             }
+            let below = |j: usize| {
+                snapped[j]
+                    .is_some_and(|o| o.layer + 1 == s.layer && o.footprint.overlaps(&s.footprint))
+            };
+            // A brick on the lattice at a layer's height over nothing seen stands on a brick no
+            // view showed: it cannot float there.
             let supported = s.layer == 0
-                || (0..bricks.len()).any(|j| {
-                    connected[j]
-                        && snapped[j].is_some_and(|o| {
-                            o.layer + 1 == s.layer && o.footprint.overlaps(&s.footprint)
-                        })
-                });
+                || (0..bricks.len()).any(|j| connected[j] && below(j))
+                || !(0..bricks.len()).any(below);
             if supported {
                 connected[i] = true;
                 changed = true;

@@ -179,7 +179,7 @@ pub fn replay(
     note_cut_steps(rec, &steps, &mut warnings);
     let plan = crate::plan::plan(&spec, &crate::plan::PlanConfig::default());
     let units = planned_units(&spec, &plan);
-    let failures = label_steps(&steps, &spec, &units, &pipeline.replay);
+    let failures = label_steps(&steps, &spec, catalog, &units, &pipeline.replay);
     let order = executed_order(&steps, &spec);
     let final_bricks = final_bricks(&measure, assembly, &timeline, &signals);
     let structural = structural(&final_bricks, &spec, catalog, &pipeline.replay);
