@@ -167,18 +167,19 @@ replay:
   # down: a seated Duplo brick's tubes grip the studs at full depth, and 1.5 mm is five times
   # the perceived height's error.
   seat_gap_m: 0.0015
-  # The last assembly placement more than 1.2 mm off its target in xy, with the placements
+  # The last assembly placement more than 1 mm off its target in xy, with the placements
   # before it drifting the same way by a steady step, is an accumulating offset (an inaccurate
-  # stack), labelled where the drift starts: 1.2 mm is four times a fused pose's median xy
-  # error (0.3 mm), and the largest single-brick error seen on the clean fixtures is 0.84 mm.
-  stack_offset_m: 0.0012
+  # stack), labelled where the drift starts: 1 mm is three times a fused pose's median xy
+  # error (0.3 mm), above the largest single-brick error on the clean fixtures (0.84 mm).
+  stack_offset_m: 0.001
   # The fingers narrowing by more than 0.3 mm while they carry a brick means it slid between
   # the pads: a held brick keeps the opening constant, and 0.3 mm is about one count of the
   # 2F-85's position register.
   slip_width_m: 0.0003
-  # A closure on nothing more than 20 mm from every perceived brick's outline aimed at no
-  # brick at all (a perception error, e.g. a specular highlight taken for a brick); nearer,
-  # it was aimed at a brick and missed it.
+  # A closure on nothing more than 20 mm beyond the reach of the brick the step grasped in the
+  # end (its half diagonal; without one, from every perceived brick's outline) aimed at no
+  # brick at all (a perception error, e.g. a specular highlight taken for a brick); nearer, it
+  # was aimed at that brick and missed it (a miss lands a finger's width, 15-20 mm, off it).
   phantom_clearance_m: 0.02
   # A brick of the structure that moves more than 10 mm while another is pressed on was
   # knocked off: a brick on its studs cannot move more than a stud's play (under 1 mm).

@@ -248,11 +248,11 @@ pub struct ReplaySettings {
     pub tilt_deg: f64,
     /// A placed brick whose lowest bottom corner is higher than this above its seat is incompletely inserted (m).
     pub seat_gap_m: f64,
-    /// A placement off its target by more than this horizontally starts an inaccurate stack when the following placements drift the same way (m).
+    /// The last assembly placement off its target by more than this horizontally, the ones before it drifting the same way, is an inaccurate stack (m).
     pub stack_offset_m: f64,
     /// A narrowing of the fingers by more than this while carrying is a slip (m).
     pub slip_width_m: f64,
-    /// A failed closure farther than this from every perceived brick's outline aimed at no brick (perception error) rather than beside one (missed grasp) (m).
+    /// A failed closure farther than this beyond the reach of the brick finally grasped (else from every perceived brick's outline) aimed at no brick (perception error) rather than beside it (missed grasp) (m).
     pub phantom_clearance_m: f64,
     /// A brick of the structure that moved more than this during a press was knocked off (m).
     pub knocked_m: f64,

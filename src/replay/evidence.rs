@@ -24,6 +24,9 @@ const MIN_SHARE: f64 = 0.3;
 const PLACE_RADIUS_M: f64 = 0.04;
 /// A grasped brick is the resting one nearest the closure point, within this (m).
 const GRASP_RADIUS_M: f64 = 0.06;
+/// A brick knocked off lands at least this far from where it stood (m): farther than a stud
+/// pitch and a half, the largest error of a view that sees a brick's sides only.
+const KNOCKED_AWAY_M: f64 = 0.025;
 /// The realized state after a release is read from this long after it (ns): the fingers are
 /// clear of the brick.
 const AFTER_RELEASE_NS: i64 = 300_000_000;
@@ -183,8 +186,13 @@ impl Measure<'_> {
                 && (a.pose.translation.vector - b.pose.translation.vector).norm()
                     <= self.settings.knocked_m
         };
+        // A brick knocked off lies loose: off the lattice, or over nothing it could stand on.
+        let on_structure = realized::main_structure(&seen, self.spec, self.catalog);
         let mut newcomers: Vec<&Brick> = seen
             .iter()
+            .zip(&on_structure)
+            .filter(|(_, on)| !**on)
+            .map(|(a, _)| a)
             .filter(|a| !before.iter().any(|b| near(a, b)))
             .filter(|a| {
                 release.is_none_or(|r| (a.pose.translation.vector - r).xy().norm() > PLACE_RADIUS_M)
@@ -198,9 +206,12 @@ impl Measure<'_> {
             .collect();
         let mut gone = Vec::new();
         for b in before.iter().filter(|b| !seen.iter().any(|a| near(a, b))) {
-            let landed = newcomers
-                .iter()
-                .position(|a| a.color == b.color && same_class(a, b, self.catalog));
+            let landed = newcomers.iter().position(|a| {
+                a.color == b.color
+                    && same_class(a, b, self.catalog)
+                    && (a.pose.translation.vector - b.pose.translation.vector).norm()
+                        >= KNOCKED_AWAY_M
+            });
             match landed {
                 Some(k) => {
                     newcomers.remove(k);
@@ -210,6 +221,38 @@ impl Measure<'_> {
             }
         }
         Some((state, gone))
+    }
+
+    /// Where the grasped brick was let go, by the arm's motion: its pose relative to the TCP at
+    /// the closure carried to the TCP at the release (plate frame), for a placement in the
+    /// assembly that no view after it shows (the gripper hovering over it until the run ends,
+    /// say). `None` when a new brick was seen there, or nothing was seen grasped.
+    fn carried_to_release(
+        &self,
+        step: usize,
+        grasp: Option<&Grasp>,
+        state: &[Brick],
+        before: &[Brick],
+    ) -> Option<Brick> {
+        let g = grasp.filter(|g| !g.empty)?;
+        let brick = g.brick.as_ref()?;
+        let release = self.timeline.phase(step, State::Release, None)?;
+        let tcp = self.signals.at(release.start_ns)?.tcp;
+        let pose = self.base_from_plate.inverse() * tcp * g.tcp.inverse() * brick.base_pose;
+        let placed = Brick {
+            name: format!("released {step}"),
+            color: brick.color.clone(),
+            brick_type: brick.brick_type.clone(),
+            pose,
+        };
+        let seen_there = state.iter().any(|b| {
+            !before.iter().any(|o| o.name == b.name)
+                && (b.pose.translation.vector - pose.translation.vector)
+                    .xy()
+                    .norm()
+                    <= PLACE_RADIUS_M
+        });
+        (realized::in_assembly_area(&placed, self.spec) && !seen_there).then_some(placed)
     }
 
     /// The TCP at `step`'s release, in the plate frame.
@@ -246,10 +289,18 @@ impl Measure<'_> {
             }
             None => (Vec::new(), Vec::new()),
         };
+        if let Some(b) = self.carried_to_release(step, grasps.last(), state, &before) {
+            state.push(b);
+        }
         let place = self.place(step, grasps.last(), state, &before);
         let end = self.timeline.step_end(step, self.settings);
         let idle_s = if end == StepEnd::TimedOut {
-            (self.timeline.end_ns - of_step.last().map_or(start_ns, |t| t.t_ns)) as f64 / 1e9
+            let still_since = of_step
+                .iter()
+                .rev()
+                .find(|t| !matches!(t.state, State::Done | State::Failed))
+                .map_or(start_ns, |t| t.t_ns);
+            (self.timeline.end_ns - still_since) as f64 / 1e9
         } else {
             0.0
         };
@@ -290,17 +341,18 @@ impl Measure<'_> {
         } else {
             self.signals.at(phase.end_ns)?.opening_m
         };
-        // The brick as seen before the descent: from this attempt's PERCEIVE (the first
-        // attempt's from the start of the step or the run) to the descent.
+        // The brick as seen before the descent.
         let descent = self
             .timeline
             .phase(step, State::DescendToGrasp, Some(attempt))
             .map_or(phase.start_ns, |p| p.start_ns);
+        // From the step's first PERCEIVE (the run's start for the first step): a later attempt's
+        // own view is taken with the gripper hovering over the brick.
         let from = self
             .timeline
-            .phase(step, State::Perceive, Some(attempt))
+            .phase(step, State::Perceive, Some(1))
             .map_or(descent, |p| p.start_ns)
-            .min(if step == 0 && attempt == 1 {
+            .min(if step == 0 {
                 self.signals.start_ns()
             } else {
                 i64::MAX

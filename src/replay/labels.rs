@@ -241,7 +241,11 @@ fn mark_primary(labels: &mut [Failure], brick: &str) {
 /// How far beyond the reach of the brick the step finally grasped a failed closure was: its
 /// distance from that brick's centre less the brick's half diagonal (m). A miss aimed at the
 /// brick closes within a few centimetres of it; a closure on something else is farther.
-fn reach_beyond(g: &super::evidence::Grasp, brick: &super::observe::SeenBrick, catalog: &Catalog) -> f64 {
+fn reach_beyond(
+    g: &super::evidence::Grasp,
+    brick: &super::observe::SeenBrick,
+    catalog: &Catalog,
+) -> f64 {
     let d = (g.tcp.translation.vector - brick.base_pose.translation.vector)
         .xy()
         .norm();

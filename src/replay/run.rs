@@ -21,7 +21,7 @@ use super::metrics::{Metrics, Structural, structural};
 use super::observe::Seen;
 use super::phases::{Source, State, Timeline};
 use super::realized::Brick;
-use super::signals::Signals;
+use super::signals::{SignalReader, Signals};
 
 /// What replay was asked for besides the recording.
 #[derive(Debug, Clone, Default)]
@@ -83,14 +83,16 @@ pub fn recorded_events(
 /// The small streams replay reads whole, taken in one pass over the recording.
 struct Streams {
     tf: crate::sync::TfBuffer,
-    joints: Vec<(i64, crate::msg::JointState)>,
+    joints: SignalReader,
     events: Vec<(i64, ExecutionEvent)>,
 }
 
 /// `/tf` and `/tf_static`, `/joint_states` and `/assembly/event` (the pipeline's topics) in one
 /// pass: each pass over a recording decompresses every chunk that holds any of its topics.
 fn read_streams(rec: &Recording, pipeline: &Pipeline) -> Result<Streams, ReplayError> {
-    let mut joints = Series::<crate::msg::JointState>::new(rec, &pipeline.topics.joint_states)?;
+    let mut joint_states =
+        Series::<crate::msg::JointState>::new(rec, &pipeline.topics.joint_states)?;
+    let mut joints = SignalReader::new(pipeline);
     let mut events = Series::<ExecutionEvent>::new(rec, &pipeline.topics.event)?;
     let also = [
         pipeline.topics.joint_states.clone(),
@@ -101,13 +103,13 @@ fn read_streams(rec: &Recording, pipeline: &Pipeline) -> Result<Streams, ReplayE
         pipeline.tf_options(),
         &also,
         |channel, t, data| {
-            joints.take(rec, channel, t, data)?;
+            joint_states.take_with(rec, channel, t, data, |t, m| joints.push(t, &m))?;
             events.take(rec, channel, t, data)
         },
     )?;
     Ok(Streams {
         tf,
-        joints: joints.finish(),
+        joints,
         events: events.finish(),
     })
 }
@@ -138,7 +140,7 @@ pub fn replay(
         }
         Err(e) => return Err(e.into()),
     };
-    let mut signals = Signals::from_series(rec, pipeline, &streams.joints, &mut warnings)?;
+    let mut signals = streams.joints.finish(rec, pipeline, &mut warnings)?;
     if let Some(ctx) = &ctx {
         signals.check_against(&ctx.tf, pipeline);
     }

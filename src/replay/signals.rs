@@ -73,58 +73,114 @@ impl Signals {
         series: &[(i64, JointState)],
         warnings: &mut Vec<Warning>,
     ) -> Result<Signals, ReplayError> {
+        let mut reader = SignalReader::new(pipeline);
+        for (t, m) in series {
+            reader.push(*t, m);
+        }
+        reader.finish(rec, pipeline, warnings)
+    }
+}
+
+/// One joint-state message reduced to what replay keeps of it.
+struct Row {
+    t_ns: i64,
+    q: Vec<f64>,
+    opening_m: f64,
+}
+
+/// Joint states reduced as they are read (stamp, arm joints, opening: a few dozen bytes a
+/// sample, not the message with its names), then ordered and turned into [`Signals`].
+pub struct SignalReader {
+    arm: Box<dyn Robot + Send + Sync>,
+    gripper: GripperModel,
+    rows: Vec<Row>,
+    unreadable: usize,
+    backwards: usize,
+    last_stamp: Option<i64>,
+}
+
+impl SignalReader {
+    pub fn new(pipeline: &Pipeline) -> SignalReader {
+        SignalReader {
+            arm: arm_to_gripper_tcp(pipeline.robot_model(), pipeline.gripper_model()),
+            gripper: pipeline.gripper_model(),
+            rows: Vec::new(),
+            unreadable: 0,
+            backwards: 0,
+            last_stamp: None,
+        }
+    }
+
+    /// One message, logged at `log_time_ns` (its header stamp is used where set).
+    pub fn push(&mut self, log_time_ns: i64, m: &JointState) {
+        let t_ns = if m.header.stamp_nanos > 0 {
+            m.header.stamp_nanos
+        } else {
+            log_time_ns
+        };
+        if self.last_stamp.is_some_and(|last| t_ns < last) {
+            self.backwards += 1;
+        }
+        self.last_stamp = Some(t_ns);
+        let arm = &self.arm;
+        let q = joint_values_by_name(arm.name(), arm.joint_names(), &m.name, &m.position);
+        let opening = self.gripper.opening_from_joint_state(&m.name, &m.position);
+        match (q, opening) {
+            (Ok(q), Ok(opening_m)) => self.rows.push(Row { t_ns, q, opening_m }),
+            _ => self.unreadable += 1,
+        }
+    }
+
+    /// The signals, in stamp order (see the module doc for what is warned about).
+    pub fn finish(
+        mut self,
+        rec: &Recording,
+        pipeline: &Pipeline,
+        warnings: &mut Vec<Warning>,
+    ) -> Result<Signals, ReplayError> {
         let topic = &pipeline.topics.joint_states;
-        if series.is_empty() {
+        if self.rows.is_empty() && self.unreadable == 0 {
             return Err(ReplayError::MissingTopic {
                 path: rec.path().to_path_buf(),
                 topic: topic.clone(),
                 needed_for: "the TCP, the gripper opening and every step's phases",
             });
         }
-        let arm = arm_to_gripper_tcp(pipeline.robot_model(), pipeline.gripper_model());
-        let gripper = pipeline.gripper_model();
-        let mut stamped: Vec<(i64, &JointState)> = series
-            .iter()
-            .map(|(log, m)| {
-                let t = if m.header.stamp_nanos > 0 {
-                    m.header.stamp_nanos
-                } else {
-                    *log
-                };
-                (t, m)
-            })
-            .collect();
-        note_backwards_stamps(rec, topic, &stamped, warnings);
-        stamped.sort_by_key(|(t, _)| *t);
-        let mut samples: Vec<Sample> = Vec::with_capacity(stamped.len());
-        let mut previous_q: Option<Vec<f64>> = None;
-        let (mut duplicates, mut unreadable) = (0usize, 0usize);
-        for (t, m) in stamped {
-            if samples.last().is_some_and(|s| s.t_ns == t) {
+        if self.backwards > 0 {
+            warnings.push(Warning::new(
+                rec.path(),
+                format!(
+                    "{topic}: {} sample(s) stamped earlier than the one logged before them (clock jump or reordering); ordered by stamp",
+                    self.backwards
+                ),
+            ));
+        }
+        self.rows.sort_by_key(|r| r.t_ns);
+        let mut samples: Vec<Sample> = Vec::with_capacity(self.rows.len());
+        let mut previous_q: Option<&[f64]> = None;
+        let mut duplicates = 0usize;
+        let (arm, gripper) = (&self.arm, self.gripper);
+        let mut unreadable = self.unreadable;
+        for row in &self.rows {
+            if samples.last().is_some_and(|s| s.t_ns == row.t_ns) {
                 duplicates += 1;
                 continue;
             }
-            let q = joint_values_by_name(arm.name(), arm.joint_names(), &m.name, &m.position);
-            let opening = gripper.opening_from_joint_state(&m.name, &m.position);
-            let (Ok(q), Ok(opening_m)) = (q, opening) else {
+            let Ok(tcp) = arm.fk(&row.q) else {
                 unreadable += 1;
                 continue;
             };
-            let Ok(tcp) = arm.fk(&q) else {
-                unreadable += 1;
-                continue;
-            };
-            let joint_step_rad = previous_q.as_ref().map_or(0.0, |p| {
+            let joint_step_rad = previous_q.map_or(0.0, |p| {
                 p.iter()
-                    .zip(&q)
+                    .zip(&row.q)
                     .map(|(a, b)| (a - b).abs())
                     .fold(0.0, f64::max)
             });
-            previous_q = Some(q);
+            previous_q = Some(&row.q);
             samples.push(Sample {
-                t_ns: t,
+                t_ns: row.t_ns,
                 tcp,
-                opening_m,
+                opening_m: row.opening_m,
                 joint_step_rad,
             });
         }
@@ -157,7 +213,9 @@ impl Signals {
             tf_max_error_m: None,
         })
     }
+}
 
+impl Signals {
     /// Checks the kinematic TCP against `/tf` (tool0 with the gripper's offset), setting
     /// [`Signals::tf_max_error_m`].
     pub fn check_against(&mut self, tf: &TfBuffer, pipeline: &Pipeline) {
@@ -189,23 +247,6 @@ impl Signals {
         let a = self.samples.partition_point(|s| s.t_ns < from_ns);
         let b = self.samples.partition_point(|s| s.t_ns <= to_ns);
         &self.samples[a..b.max(a)]
-    }
-}
-
-fn note_backwards_stamps(
-    rec: &Recording,
-    topic: &str,
-    stamped: &[(i64, &JointState)],
-    warnings: &mut Vec<Warning>,
-) {
-    let backwards = stamped.windows(2).filter(|w| w[1].0 < w[0].0).count();
-    if backwards > 0 {
-        warnings.push(Warning::new(
-            rec.path(),
-            format!(
-                "{topic}: {backwards} sample(s) stamped earlier than the one logged before them (clock jump or reordering); ordered by stamp"
-            ),
-        ));
     }
 }
 

@@ -71,13 +71,15 @@ impl<M: TypedMessage> Series<M> {
         self.formats.iter().all(Option::is_none)
     }
 
-    /// Decodes one message if it is on the topic's channels.
-    pub fn take(
+    /// Decodes one message if it is on the topic's channels and hands it to `use_it` (log
+    /// time, message) instead of keeping it.
+    pub fn take_with(
         &mut self,
         rec: &Recording,
         channel: usize,
         log_time_ns: i64,
         data: &[u8],
+        use_it: impl FnOnce(i64, M),
     ) -> Result<(), SyncError> {
         let Some(Some(format)) = self.formats.get(channel) else {
             return Ok(());
@@ -88,7 +90,21 @@ impl<M: TypedMessage> Series<M> {
             log_time_ns,
             error: Box::new(error),
         })?;
-        self.out.push((log_time_ns, msg));
+        use_it(log_time_ns, msg);
+        Ok(())
+    }
+
+    /// Decodes one message if it is on the topic's channels.
+    pub fn take(
+        &mut self,
+        rec: &Recording,
+        channel: usize,
+        log_time_ns: i64,
+        data: &[u8],
+    ) -> Result<(), SyncError> {
+        let mut taken = None;
+        self.take_with(rec, channel, log_time_ns, data, |t, m| taken = Some((t, m)))?;
+        self.out.extend(taken);
         Ok(())
     }
 
