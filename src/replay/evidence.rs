@@ -371,6 +371,8 @@ impl Measure<'_> {
         let brick = resting
             .into_iter()
             .filter(|b| (b.base_pose.translation.vector - p).xy().norm() <= GRASP_RADIUS_M)
+            // Fingers closing at a brick's height: not on the brick a layer below or above.
+            .filter(|b| (b.base_pose.translation.z - p.z).abs() < self.catalog.layer_height_m / 2.0)
             .min_by(|a, b| {
                 let d = |x: &SeenBrick| (x.base_pose.translation.vector - p).xy().norm();
                 d(a).total_cmp(&d(b))

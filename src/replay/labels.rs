@@ -521,8 +521,10 @@ fn infeasible(
 /// placement is more than `stack_offset_m` off its target, and along that direction the
 /// placements before it grow by a steady step (the median of their increments, at least
 /// `stack_offset_m / 2`); the drift starts at the first placement off by half a step or more
-/// from which the offsets never fall back by more than half a step. Placements grasped off
-/// centre are left out (their own offset is the closure's, not the stack's).
+/// from which the offsets never fall back by more than half a step (or, when that placement is
+/// already several steps into the drift, at the earliest of the assembly placements just before
+/// it that no view measured). Placements grasped off centre are left out (their own offset is
+/// the closure's, not the stack's).
 fn inaccurate_stack_starts(steps: &[StepEvidence], r: &ReplaySettings) -> Vec<usize> {
     let placed: Vec<(usize, [f64; 2])> = steps
         .iter()
@@ -558,10 +560,21 @@ fn inaccurate_stack_starts(steps: &[StepEvidence], r: &ReplaySettings) -> Vec<us
     let step = crate::perception::detection::median(increments)
         .unwrap_or(norm)
         .max(r.stack_offset_m / 2.0);
-    (0..along.len())
-        .find(|&i| {
-            along[i] >= step / 2.0 && along[i..].windows(2).all(|w| w[1] >= w[0] - step / 2.0)
-        })
-        .map(|i| vec![placed[i].0])
-        .unwrap_or_default()
+    let Some(i) = (0..along.len()).find(|&i| {
+        along[i] >= step / 2.0 && along[i..].windows(2).all(|w| w[1] >= w[0] - step / 2.0)
+    }) else {
+        return Vec::new();
+    };
+    // Already k steps of drift at the first placement seen drifting: it started up to k - 1
+    // assembly placements earlier, at those no view measured.
+    let k = (along[i] / step).round().max(1.0) as usize;
+    let unmeasured: Vec<usize> = steps
+        .iter()
+        .filter(|s| s.step < placed[i].0 && s.place.as_ref().is_some_and(|p| p.in_assembly))
+        .rev()
+        .take_while(|s| s.place.as_ref().is_some_and(|p| p.error.is_none()))
+        .map(|s| s.step)
+        .take(k - 1)
+        .collect();
+    vec![unmeasured.last().copied().unwrap_or(placed[i].0)]
 }

@@ -10,10 +10,9 @@
 //!   benchmark's cost xy / 6 mm + |dz| / 4 mm + yaw / 8° (`replay.match_*`), yaw modulo the
 //!   type's symmetry.
 //! - **Connections**: a brick rests on the lattice when its yaw is within 8° of the grid's, its
-//!   centre within 4 mm of the snapped position and its lowest corner within one stud of its seat;
-//!   it connects to the bricks of the layer below whose footprints overlap its own (layer 0: the
-//!   plate; a brick on the lattice over nothing seen stands on a brick no view showed). The main
-//!   structure is what connects to the plate; a brick in the assembly area
+//!   centre within 4 mm of the snapped position and its lowest corner within one stud of its seat
+//!   at a layer's height; such a brick sits on studs (the plate's, or a brick's below it, seen or
+//!   not) and is on the main structure; a brick in the assembly area
 //!   (the target's footprint grown by four studs) outside it is a stability violation.
 
 use nalgebra::{Isometry3, Point3, Vector3};
@@ -233,36 +232,15 @@ pub fn in_assembly_area(brick: &Brick, spec: &TargetSpec) -> bool {
     (0..2).all(|a| c[a] >= lo[a] - margin && c[a] <= hi[a] + margin)
 }
 
-/// Which bricks of `bricks` connect to the plate through chains of lattice connections.
+/// Which bricks of `bricks` are on the main structure: those resting on the lattice (yaw,
+/// centre and seat within the lattice tolerances at a layer's height). A brick there sits on
+/// studs, on the plate or on a brick below whether or not a view showed that brick; a brick
+/// knocked off lies off the lattice.
 pub fn main_structure(bricks: &[Brick], spec: &TargetSpec, catalog: &Catalog) -> Vec<bool> {
-    let snapped: Vec<Option<Snapped>> = bricks.iter().map(|b| snap(b, spec, catalog)).collect();
-    let mut connected = vec![false; bricks.len()];
-    let mut changed = true;
-    while changed {
-        changed = false;
-        for i in 0..bricks.len() {
-            let Some(s) = snapped[i].filter(|s| s.on_lattice) else {
-                continue;
-            };
-            if connected[i] {
-                continue;
-            }
-            let below = |j: usize| {
-                snapped[j]
-                    .is_some_and(|o| o.layer + 1 == s.layer && o.footprint.overlaps(&s.footprint))
-            };
-            // A brick on the lattice at a layer's height over nothing seen stands on a brick no
-            // view showed: it cannot float there.
-            let supported = s.layer == 0
-                || (0..bricks.len()).any(|j| connected[j] && below(j))
-                || !(0..bricks.len()).any(below);
-            if supported {
-                connected[i] = true;
-                changed = true;
-            }
-        }
-    }
-    connected
+    bricks
+        .iter()
+        .map(|b| snap(b, spec, catalog).is_some_and(|s| s.on_lattice))
+        .collect()
 }
 
 /// The target's connections: (upper, lower) spec indices, `None` for the plate.
