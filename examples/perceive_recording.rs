@@ -20,22 +20,9 @@ use duplo_batch::perception::frame::GeometricDetector;
 use duplo_batch::perception::run::{Context, PerceiveOptions, perceive};
 use duplo_batch::pipeline::Pipeline;
 
-/// A `/proc/self/status` field in kB (0 where it cannot be read).
-fn status_kb(field: &str) -> u64 {
-    std::fs::read_to_string("/proc/self/status")
-        .ok()
-        .and_then(|s| {
-            s.lines().find_map(|l| {
-                l.strip_prefix(field)?
-                    .trim()
-                    .strip_suffix("kB")?
-                    .trim()
-                    .parse()
-                    .ok()
-            })
-        })
-        .unwrap_or(0)
-}
+#[path = "common/proc_status.rs"]
+mod proc_status;
+use proc_status::status_kb;
 
 fn main() -> Result<()> {
     let mut args = std::env::args().skip(1);

@@ -21,22 +21,9 @@ use duplo_batch::perception::command::choose_pipeline;
 use duplo_batch::progress::NoProgress;
 use duplo_batch::replay::{ReplayOptions, replay};
 
-/// A `/proc/self/status` field in kB (0 where it cannot be read).
-fn status_kb(field: &str) -> u64 {
-    std::fs::read_to_string("/proc/self/status")
-        .ok()
-        .and_then(|s| {
-            s.lines().find_map(|l| {
-                l.strip_prefix(field)?
-                    .trim()
-                    .strip_suffix("kB")?
-                    .trim()
-                    .parse()
-                    .ok()
-            })
-        })
-        .unwrap_or(0)
-}
+#[path = "common/proc_status.rs"]
+mod proc_status;
+use proc_status::status_kb;
 
 fn main() -> Result<()> {
     let path = std::env::args()

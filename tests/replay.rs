@@ -96,23 +96,7 @@ fn replay_writes_the_five_tables_as_their_schema_files_say_with_the_run_id_on_ev
             .unwrap(),
         )
         .unwrap();
-        let got: Vec<(String, bool)> = t[name]["columns"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .map(|c| (c[0].as_str().unwrap().to_string(), c[2].as_bool().unwrap()))
-            .collect();
-        let want: Vec<(String, bool)> = schema["columns"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .map(|c| {
-                (
-                    c["name"].as_str().unwrap().to_string(),
-                    c["nullable"].as_bool().unwrap(),
-                )
-            })
-            .collect();
+        let (got, want) = common::table_and_schema_columns(&t[name], &schema);
         assert_eq!(got, want, "{name}");
         let ids = t[name]["run_ids"].as_array().unwrap();
         assert_eq!(ids.len(), 1, "{name}");

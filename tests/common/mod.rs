@@ -278,3 +278,37 @@ pub fn payload(i: u64) -> Vec<u8> {
         .map(|k| (i as u8).wrapping_mul(7).wrapping_add(k))
         .collect()
 }
+
+/// Columns as (name, nullable).
+pub type Columns = Vec<(String, bool)>;
+
+/// The columns (name, nullable) of a table as a peer script reads it (`[[name, type,
+/// nullable], ...]`) and as its schema file lists them, for comparing the two.
+pub fn table_and_schema_columns(
+    table: &serde_json::Value,
+    schema: &serde_json::Value,
+) -> (Columns, Columns) {
+    let got = table["columns"]
+        .as_array()
+        .expect("the peer lists columns")
+        .iter()
+        .map(|c| {
+            (
+                c[0].as_str().unwrap_or("").to_string(),
+                c[2].as_bool().unwrap_or(false),
+            )
+        })
+        .collect();
+    let want = schema["columns"]
+        .as_array()
+        .expect("the schema lists columns")
+        .iter()
+        .map(|c| {
+            (
+                c["name"].as_str().unwrap_or("").to_string(),
+                c["nullable"].as_bool().unwrap_or(false),
+            )
+        })
+        .collect();
+    (got, want)
+}

@@ -1,23 +1,15 @@
 """Reads perceive's three tables with pyarrow and prints what a notebook would see: columns
 (name, Arrow type, nullable), rows, distinct run ids, file metadata, and a few aggregates."""
 import json
+import os
 import sys
 
-import pyarrow.parquet as pq
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from parquet_table import describe  # noqa: E402
 
 out = {}
 for name in ("detections", "poses", "tracks"):
-    path = f"{sys.argv[1]}/{name}.parquet"
-    t = pq.read_table(path)
-    meta = {k.decode(): v.decode() for k, v in (pq.read_metadata(path).metadata or {}).items()
-            if k.decode().startswith("duplo.")}
-    d = t.to_pydict()
-    out[name] = {
-        "columns": [[f.name, str(f.type), f.nullable] for f in t.schema],
-        "rows": t.num_rows,
-        "run_ids": sorted(set(d["run_id"])),
-        "meta": meta,
-    }
+    t, d, out[name] = describe(f"{sys.argv[1]}/{name}.parquet")
     if name == "poses":
         out[name]["pose_rows"] = [
             [str(d["log_time"][i]), d["track_id"][i], d["color"][i], d["type"][i]]

@@ -2,23 +2,15 @@
 Arrow type, nullable), rows, distinct run ids, the file metadata, and the rows of the small tables
 (steps, failures, runs) as lists, for comparisons."""
 import json
+import os
 import sys
 
-import pyarrow.parquet as pq
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from parquet_table import describe  # noqa: E402
 
 out = {}
 for name in ("runs", "steps", "phases", "bricks", "failures"):
-    path = f"{sys.argv[1]}/{name}.parquet"
-    t = pq.read_table(path)
-    meta = {k.decode(): v.decode() for k, v in (pq.read_metadata(path).metadata or {}).items()
-            if k.decode().startswith("duplo.")}
-    d = t.to_pydict()
-    out[name] = {
-        "columns": [[f.name, str(f.type), f.nullable] for f in t.schema],
-        "rows": t.num_rows,
-        "run_ids": sorted(set(d["run_id"])),
-        "meta": meta,
-    }
+    t, d, out[name] = describe(f"{sys.argv[1]}/{name}.parquet")
     if name == "steps":
         out[name]["outcomes"] = [[d["step"][i], d["outcome"][i], d["primary_label"][i], d["labels"][i]]
                                  for i in range(t.num_rows)]
