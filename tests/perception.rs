@@ -62,7 +62,7 @@ fn perceive_writes_the_three_tables_as_their_schema_files_say_with_the_run_id_on
     for (name, schema_text) in duplo_batch::perception::tables::SCHEMA_FILES {
         let schema: Value = serde_json::from_str(schema_text).unwrap();
         let t = &tables[name];
-        let (got, want) = common::table_and_schema_columns(&t, &schema);
+        let (got, want) = common::table_and_schema_columns(t, &schema);
         assert_eq!(got, want, "{name}");
         assert_eq!(t["run_ids"], serde_json::json!([run_id]), "{name}");
         assert_eq!(
