@@ -87,7 +87,14 @@ fn replay_writes_the_five_tables_as_their_schema_files_say_with_the_run_id_on_ev
         .unwrap()
         .to_string();
     let t = tables(&out);
+    assert!(
+        !out.join("evaluation.parquet").exists(),
+        "written only with --evaluate"
+    );
     for (name, _, _) in duplo_batch::replay::tables::COLUMNS {
+        if name == "evaluation" {
+            continue;
+        }
         let schema: Value = serde_json::from_str(
             &std::fs::read_to_string(format!(
                 "{}/schemas/replay/{name}.json",
@@ -218,6 +225,18 @@ fn the_fixtures_faults_are_labelled_and_nothing_else_is() {
     for name in FIXTURES {
         let v = replay_json(&fixture(name), &dir.path().join(name), &["--evaluate"]);
         let e = &v["evaluation"];
+        // evaluation.parquet holds the same step scores as the JSON.
+        let written = &tables(&dir.path().join(name))["evaluation"]["steps"];
+        let scored: Vec<Value> = e["steps"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|s| {
+                let label = |v: &Value| v.as_str().unwrap_or("").to_string();
+                serde_json::json!([s["step"], label(&s["truth"]), label(&s["predicted"])])
+            })
+            .collect();
+        assert_eq!(written, &Value::Array(scored), "{name}");
         for s in e["steps"].as_array().unwrap() {
             let (truth, predicted) = (&s["truth"], &s["predicted"]);
             if !predicted.is_null() {

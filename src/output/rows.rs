@@ -31,7 +31,7 @@ pub const BATCH_ROWS: usize = 4096;
 enum Col {
     Time(Vec<i64>),
     U64(Vec<Option<u64>>),
-    U32(Vec<u32>),
+    U32(Vec<Option<u32>>),
     F64(Vec<Option<f64>>),
     Str(Vec<String>),
     Bool(Vec<bool>),
@@ -68,6 +68,8 @@ pub enum Cell<'a> {
     Time(i64),
     U64(Option<u64>),
     U32(u32),
+    /// A nullable `u32`.
+    U32Opt(Option<u32>),
     F64(Option<f64>),
     Str(&'a str),
     /// An owned string (a value made for the row).
@@ -133,7 +135,8 @@ impl RowTable {
             match (col, cell) {
                 (Col::Time(v), Cell::Time(x)) => v.push(*x),
                 (Col::U64(v), Cell::U64(x)) => v.push(*x),
-                (Col::U32(v), Cell::U32(x)) => v.push(*x),
+                (Col::U32(v), Cell::U32(x)) => v.push(Some(*x)),
+                (Col::U32(v), Cell::U32Opt(x)) => v.push(*x),
                 (Col::F64(v), Cell::F64(x)) => v.push(*x),
                 (Col::Str(v), Cell::Str(x)) => v.push((*x).to_string()),
                 (Col::Str(v), Cell::Text(x)) => v.push(x.clone()),

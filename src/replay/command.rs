@@ -78,6 +78,9 @@ pub fn run_replay(
         pipeline: pipeline_name,
     };
     let rows = write(&job.output, &facts, &replayed)?;
+    if let Some(e) = &evaluation {
+        super::tables::write_evaluation(&job.output, &run_id, e)?;
+    }
     Ok(ReplayOutcome {
         run_id,
         pipeline: pipeline_name.to_string(),

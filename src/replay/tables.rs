@@ -1,7 +1,8 @@
 //! Replay's Parquet tables: `runs.parquet` (one row: the run's metrics), `steps.parquet` (one
 //! row per executed step: outcome, evidence, errors, labels), `phases.parquet` (one row per
-//! phase of every attempt), `bricks.parquet` (each target brick's final realized state) and
-//! `failures.parquet` (one row per label with its evidence). Each column is described once, in
+//! phase of every attempt), `bricks.parquet` (each target brick's final realized state),
+//! `failures.parquet` (one row per label with its evidence) and, with `--evaluate`,
+//! `evaluation.parquet` (each step's truth and label, each metric against the truth). Each column is described once, in
 //! [`COLUMNS`]: the Arrow fields and the schema files `schemas/replay/*.json` (version
 //! [`SCHEMA_VERSION`], checked against this list by the tests) come from it. Every row carries
 //! the run id; each file is written whole or not at all ([`RowTable`]).
@@ -43,7 +44,7 @@ const RUN: Column = (
 );
 
 /// The tables: name, description, columns.
-pub const COLUMNS: [(&str, &str, &[Column]); 5] = [
+pub const COLUMNS: [(&str, &str, &[Column]); 6] = [
     ("runs", "one row per replayed run: its metrics", RUNS),
     ("steps", "one row per executed step", STEPS),
     (
@@ -60,6 +61,65 @@ pub const COLUMNS: [(&str, &str, &[Column]); 5] = [
         "failures",
         "one row per failure label, with its evidence",
         FAILURES,
+    ),
+    (
+        "evaluation",
+        "replay --evaluate only: one row per step (truth and primary label) and per metric (replay and truth)",
+        EVALUATION,
+    ),
+];
+
+const EVALUATION: &[Column] = &[
+    RUN,
+    ("kind", Kind::Str, false, "", "step or metric"),
+    (
+        "step",
+        Kind::U32,
+        true,
+        "",
+        "the step (kind step; null for a metric)",
+    ),
+    (
+        "name",
+        Kind::Str,
+        false,
+        "",
+        "the metric's name (kind metric; empty for a step)",
+    ),
+    (
+        "truth_label",
+        Kind::Str,
+        false,
+        "",
+        "the label the ground truth expects (empty: a clean step)",
+    ),
+    (
+        "predicted_label",
+        Kind::Str,
+        false,
+        "",
+        "replay's primary label (empty: none)",
+    ),
+    (
+        "labels",
+        Kind::Str,
+        false,
+        "",
+        "every label replay gave the step, comma-separated",
+    ),
+    (
+        "replay_value",
+        Kind::F64,
+        true,
+        "",
+        "replay's value of the metric",
+    ),
+    (
+        "truth_value",
+        Kind::F64,
+        true,
+        "",
+        "the ground truth's value of the metric",
     ),
 ];
 
@@ -604,6 +664,42 @@ pub struct RunFacts<'a> {
     pub robot: &'a str,
     pub tier: &'a str,
     pub pipeline: &'a str,
+}
+
+/// Writes `evaluation.parquet` into `dir` (replay `--evaluate`).
+pub fn write_evaluation(
+    dir: &Path,
+    run_id: &str,
+    e: &super::evaluate::Evaluation,
+) -> Result<u64, OutputError> {
+    let mut table = create(dir, "evaluation", run_id)?;
+    for s in &e.steps {
+        table.push(&[
+            Cell::Str(run_id),
+            Cell::Str("step"),
+            Cell::U32Opt(Some(s.step as u32)),
+            Cell::Str(""),
+            Cell::Str(s.truth.unwrap_or("")),
+            Cell::Str(s.predicted.unwrap_or("")),
+            Cell::Text(s.all.join(",")),
+            Cell::F64(None),
+            Cell::F64(None),
+        ])?;
+    }
+    for m in &e.metrics {
+        table.push(&[
+            Cell::Str(run_id),
+            Cell::Str("metric"),
+            Cell::U32Opt(None),
+            Cell::Str(m.name),
+            Cell::Str(""),
+            Cell::Str(""),
+            Cell::Str(""),
+            Cell::F64(Some(m.replay)),
+            Cell::F64(Some(m.truth)),
+        ])?;
+    }
+    table.finish()
 }
 
 /// Rows written per table (runs, steps, phases, bricks, failures).
