@@ -352,3 +352,88 @@ fn bad_input_is_one_line_naming_what_is_wrong_and_what_can_still_be_done_is() {
     let outcomes = t["steps"]["outcomes"].as_array().unwrap();
     assert_eq!(outcomes.last().unwrap()[1], "cut", "{outcomes:?}");
 }
+
+#[test]
+fn duplicated_and_reordered_joint_states_are_warned_about_and_change_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let name = "tier2-panda-missed-grasp";
+    let damaged = dir.path().join("disorder.mcap");
+    let done: BTreeMap<String, u64> = peer_json(
+        "mcap",
+        "peers/mcap_disorder.py",
+        &[
+            fixture(name).as_str(),
+            damaged.to_str().unwrap(),
+            "/joint_states",
+        ],
+    );
+    assert!(
+        done["duplicated"] > 100 && done["swapped"] > 100,
+        "{done:?}"
+    );
+    let clean = replay_json(&fixture(name), &dir.path().join("a"), &["--ignore-events"]);
+    let v = replay_json(
+        damaged.to_str().unwrap(),
+        &dir.path().join("b"),
+        &["--ignore-events"],
+    );
+    let warned: Vec<&str> = v["warnings"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|w| w.as_str().unwrap())
+        .collect();
+    assert!(
+        warned.iter().any(|w| w.ends_with(&format!(
+            "/joint_states: {} duplicated sample(s) dropped",
+            done["duplicated"]
+        ))),
+        "{warned:?}"
+    );
+    assert!(
+        warned
+            .iter()
+            .any(|w| w.contains("stamped earlier than the one logged before them")),
+        "{warned:?}"
+    );
+    for k in [
+        "steps",
+        "success",
+        "execution_accuracy",
+        "planning_time_s",
+        "manipulation_time_s",
+    ] {
+        assert_eq!(v[k], clean[k], "{k}");
+    }
+}
+
+#[test]
+fn without_the_camera_replay_still_gives_steps_phases_and_times_and_says_what_is_missing() {
+    let dir = tempfile::tempdir().unwrap();
+    let name = "tier2-panda-missed-grasp";
+    let no_camera = stripped(name, dir.path(), &["/camera/"]);
+    let v = replay_json(&no_camera, &dir.path().join("a"), &[]);
+    let with = replay_json(&fixture(name), &dir.path().join("b"), &[]);
+    let warned = v["warnings"].as_array().unwrap();
+    assert!(
+        warned.iter().any(|w| w.as_str().unwrap().contains(
+            "the recording has no RGB-D pairs on /camera/color/image_raw and /camera/aligned_depth_to_color/image_raw; perception is needed for every brick's pose"
+        )),
+        "{warned:?}"
+    );
+    for k in ["planning_time_s", "manipulation_time_s"] {
+        assert_eq!(v[k], with[k], "{k}");
+    }
+    let outcomes = |x: &Value| -> Vec<Value> {
+        x["steps"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|s| s["outcome"].clone())
+            .collect()
+    };
+    assert_eq!(outcomes(&v), outcomes(&with));
+    // The empty closure is still seen, but without a view of the bricks its cause is unknown.
+    assert_eq!(v["steps"][1]["labels"], serde_json::json!(["unknown"]));
+    assert_eq!(v["success"], false);
+}
