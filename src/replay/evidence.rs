@@ -24,6 +24,8 @@ const MIN_SHARE: f64 = 0.3;
 const PLACE_RADIUS_M: f64 = 0.04;
 /// A grasped brick is the resting one nearest the closure point, within this (m).
 const GRASP_RADIUS_M: f64 = 0.06;
+/// The name of a placement carried from the grasp by the arm's motion (then the step).
+const RELEASED: &str = "released ";
 /// A brick knocked off lands at least this far from where it stood (m): farther than a stud
 /// pitch and a half, the largest error of a view that sees a brick's sides only.
 const KNOCKED_AWAY_M: f64 = 0.025;
@@ -240,7 +242,7 @@ impl Measure<'_> {
         let tcp = self.signals.at(release.start_ns)?.tcp;
         let pose = self.base_from_plate.inverse() * tcp * g.tcp.inverse() * brick.base_pose;
         let placed = Brick {
-            name: format!("released {step}"),
+            name: format!("{RELEASED}{step}"),
             color: brick.color.clone(),
             brick_type: brick.brick_type.clone(),
             pose,
@@ -493,8 +495,11 @@ impl Measure<'_> {
             .filter(|b| carried.is_none_or(|c| c.color == b.color))
             .min_by(|a, b| near(a).total_cmp(&near(b)))
             .cloned();
+        // Tilt and seat gap only from a view: a placement carried from the grasp by the arm's
+        // motion says where the brick went, not how it came to rest.
         let geometry = placed
             .as_ref()
+            .filter(|b| !b.name.starts_with(RELEASED))
             .and_then(|b| BrickGeometry::of(b, self.catalog));
         let (mut target, mut error) = (None, None);
         if in_assembly && let Some(b) = &placed {
