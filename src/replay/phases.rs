@@ -230,19 +230,25 @@ impl Timeline {
 
     /// Every phase, each ending where the next transition starts.
     pub fn phases(&self) -> Vec<Phase> {
-        self.transitions
-            .iter()
-            .enumerate()
-            .filter(|(_, t)| !matches!(t.state, State::Done | State::Failed))
-            .map(|(i, t)| Phase {
-                step: t.step,
-                attempt: t.attempt,
-                state: t.state,
-                result: self.result_of(i),
-                start_ns: t.t_ns,
-                end_ns: self.transitions.get(i + 1).map_or(self.end_ns, |n| n.t_ns),
-            })
+        (0..self.transitions.len())
+            .filter_map(|i| self.phase_from(i))
             .collect()
+    }
+
+    /// The phase that transition `i` starts (none for DONE and FAILED).
+    fn phase_from(&self, i: usize) -> Option<Phase> {
+        let t = self.transitions.get(i)?;
+        if matches!(t.state, State::Done | State::Failed) {
+            return None;
+        }
+        Some(Phase {
+            step: t.step,
+            attempt: t.attempt,
+            state: t.state,
+            result: self.result_of(i),
+            start_ns: t.t_ns,
+            end_ns: self.transitions.get(i + 1).map_or(self.end_ns, |n| n.t_ns),
+        })
     }
 
     /// A phase's outcome: a transition of the same state, step and attempt that follows it
@@ -279,12 +285,15 @@ impl Timeline {
     /// The first phase of `state` of `step` (any attempt when `attempt` is `None`, else the
     /// last attempt's).
     pub fn phase(&self, step: usize, state: State, attempt: Option<u32>) -> Option<Phase> {
-        let phases = self.phases();
-        let mut of_step = phases.iter().filter(|p| p.step == step && p.state == state);
-        match attempt {
-            Some(a) => of_step.find(|p| p.attempt == a).cloned(),
-            None => of_step.next_back().cloned(),
-        }
+        let mut of_step = (0..self.transitions.len()).filter(|&i| {
+            let t = &self.transitions[i];
+            t.step == step && t.state == state
+        });
+        let i = match attempt {
+            Some(a) => of_step.find(|&i| self.transitions[i].attempt == a),
+            None => of_step.next_back(),
+        }?;
+        self.phase_from(i)
     }
 
     /// Attempts of `step` (1 when it has none).
@@ -614,7 +623,7 @@ impl<'a> Inference<'a> {
             self.next_arm = descent + 1;
             let after = self.next_arm_start();
             let Some(close) = self.fingers_between(d.end_ns, after) else {
-                self.mark_cut(step, attempt);
+                self.mark_cut();
                 return None;
             };
             if self.opening_at(close.end_ns) < self.settings.empty_grasp_m {
@@ -643,7 +652,7 @@ impl<'a> Inference<'a> {
         self.push(lift.start_ns, step, attempt, State::Lift, Outcome::Ok);
         self.next_arm += 1;
         let Some(transport) = self.arm.get(self.next_arm).copied() else {
-            self.mark_cut(step, attempt);
+            self.mark_cut();
             return None;
         };
         self.push(
@@ -676,7 +685,7 @@ impl<'a> Inference<'a> {
             return None;
         }
         let Some(descent) = self.arm.get(self.next_arm).copied() else {
-            self.mark_cut(step, attempt);
+            self.mark_cut();
             return None;
         };
         self.push(
@@ -689,7 +698,7 @@ impl<'a> Inference<'a> {
         self.push(descent.end_ns, step, attempt, State::Release, Outcome::Ok);
         self.next_arm += 1;
         let Some(retreat) = self.arm.get(self.next_arm).copied() else {
-            self.mark_cut(step, attempt);
+            self.mark_cut();
             return None;
         };
         self.push(retreat.start_ns, step, attempt, State::Retreat, Outcome::Ok);
@@ -700,30 +709,24 @@ impl<'a> Inference<'a> {
     /// No motion is left: the run ends still, in PERCEIVE (timed out when long enough).
     fn idle_to_end(&mut self, step: usize, attempt: u32, since: i64) -> Option<i64> {
         self.push(since, step, attempt, State::Perceive, Outcome::Ok);
-        if (self.end_ns - since) as f64 / 1e9 >= self.settings.timeout_idle_s {
-            let t = since + (self.settings.timeout_idle_s * 1e9) as i64;
-            let mut failed = Transition {
-                t_ns: t.min(self.end_ns),
+        let still_s = (self.end_ns - since) as f64 / 1e9;
+        if still_s >= self.settings.timeout_idle_s {
+            // When the state machine gave up is not recorded: the stamp is the record's end.
+            self.out.push(Transition {
+                t_ns: self.end_ns,
                 step,
                 attempt,
                 state: State::Failed,
                 result: Outcome::Failed,
                 brick: String::new(),
-                detail: String::new(),
-            };
-            failed.detail = format!(
-                "timeout: still for {:.1} s",
-                (self.end_ns - since) as f64 / 1e9
-            );
-            // The limit is where the recording's motion stopped for good: its end, less the
-            // tail the recorder keeps, is not known; the stamp is the end of the record.
-            failed.t_ns = self.end_ns;
-            self.out.push(failed);
+                detail: format!("timeout: still for {still_s:.1} s"),
+            });
         }
         None
     }
 
-    fn mark_cut(&mut self, _step: usize, _attempt: u32) {
+    /// The recording ends inside the step: no motion is left to read.
+    fn mark_cut(&mut self) {
         self.next_arm = self.arm.len();
     }
 }
