@@ -100,13 +100,9 @@ pub struct Summary<'a> {
     pub tier: &'a str,
     pub pipeline: &'a str,
     pub phase_source: &'static str,
-    pub success: bool,
-    pub execution_accuracy: f64,
-    pub planning_time_s: f64,
-    pub manipulation_time_s: f64,
-    pub stability_violation_rate: f64,
-    pub completion: f64,
-    pub benchmark_success: bool,
+    /// The run's metrics, at the top level of the JSON.
+    #[serde(flatten)]
+    pub metrics: &'a super::metrics::Metrics,
     pub steps: Vec<StepSummary>,
     pub warnings: Vec<&'a str>,
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -126,20 +122,13 @@ pub struct StepSummary {
 impl ReplayOutcome {
     pub fn summary(&self) -> Summary<'_> {
         let r = &self.replay;
-        let m = &r.metrics;
         Summary {
             run_id: &self.run_id,
             robot: &self.robot,
             tier: &self.tier,
             pipeline: &self.pipeline,
             phase_source: r.timeline.source.name(),
-            success: m.success,
-            execution_accuracy: m.execution_accuracy,
-            planning_time_s: m.planning_time_s,
-            manipulation_time_s: m.manipulation_time_s,
-            stability_violation_rate: m.stability_violation_rate,
-            completion: m.completion,
-            benchmark_success: m.benchmark_success,
+            metrics: &r.metrics,
             steps: r
                 .steps
                 .iter()

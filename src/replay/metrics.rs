@@ -41,7 +41,7 @@ pub struct FinalBrick {
 }
 
 /// The run's metrics.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct Metrics {
     pub success: bool,
     pub execution_accuracy: f64,
