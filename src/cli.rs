@@ -45,6 +45,10 @@ pub enum Command {
     /// structure, the run's metrics and per-step failure labels with their evidence; writes
     /// runs, steps, phases, bricks and failures .parquet and prints the summary.
     Replay(ReplayArgs),
+    /// Replay many recordings (files, ROS 2 bag folders, folders searched recursively, globs)
+    /// into OUT/<table>/robot=R/tier=T/<run_id>.parquet with a manifest of every input;
+    /// resumable (runs already done are skipped), shardable (--shard I/N), parallel (--jobs).
+    Batch(BatchArgs),
     /// Simulate an assembly run (plan, motion, faults, RGB-D rendering) and record it as MCAP
     /// with the ground truth on /gt/*; prints a summary read back through our reader.
     Synth(SynthArgs),
@@ -419,6 +423,38 @@ pub struct ReplayArgs {
     /// Print the summary as JSON.
     #[arg(long)]
     pub json: bool,
+    #[command(flatten)]
+    pub catalog: CatalogOpt,
+    #[command(flatten)]
+    pub quiet: QuietOpt,
+}
+
+#[derive(clap::Args)]
+pub struct BatchArgs {
+    /// Recordings, ROS 2 bag folders, folders (searched recursively for .mcap, .bag, .db3 and
+    /// bag folders) and globs (quote them: "logs/**/*.mcap").
+    #[arg(required = true, value_name = "INPUT")]
+    pub inputs: Vec<String>,
+    /// Output folder (created if missing): one Parquet part per run and table, and the manifest.
+    #[arg(short, long, value_name = "OUT")]
+    pub output: PathBuf,
+    /// Runs replayed at once (each run also uses every core for perception); memory grows with
+    /// it, about one run's peak per job.
+    #[arg(long, short = 'j', default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..=256))]
+    pub jobs: u64,
+    /// Take only shard I of N (1-based), a deterministic share of the inputs by run id, so N
+    /// machines can run one batch into one OUT.
+    #[arg(long, value_name = "I/N")]
+    pub shard: Option<String>,
+    /// One pipeline file for every input; default: the shipped one of each recording's robot.
+    #[arg(long, value_name = "FILE")]
+    pub pipeline: Option<PathBuf>,
+    /// Override one pipeline key, e.g. `--set replay.tilt_deg=3` (repeatable).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub sets: Vec<String>,
+    /// Also score each synth recording against its ground truth (the evaluation table).
+    #[arg(long)]
+    pub evaluate: bool,
     #[command(flatten)]
     pub catalog: CatalogOpt,
     #[command(flatten)]

@@ -9,6 +9,8 @@
 //! grippers; [`pipeline`] is a setup's topics, frames and thresholds (`pipelines/*.yaml`); [`output`]
 //! writes Arrow/Parquet tables (`export`: one per topic of a recording); [`synth`] makes
 //! simulated runs with ground truth (plan, motion, faults, RGB-D rendering) as MCAP files;
+//! [`replay`] replays a recorded run against its plan (metrics, failure labels); [`batch`]
+//! replays many into hive-partitioned tables with a manifest (resumable, sharded);
 //! [`error`] chooses every command's exit code and message; [`cli`] is the command grammar.
 //!
 //! ```
@@ -22,6 +24,7 @@
 //! println!("{}", report.to_text());
 //! ```
 
+pub mod batch;
 pub mod cli;
 pub mod error;
 pub mod ingest;

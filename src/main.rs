@@ -8,8 +8,8 @@ use std::process::ExitCode;
 use anyhow::Context;
 use clap::Parser;
 use duplo_batch::cli::{
-    CampaignArgs, Cli, Command, ExportArgs, FamilyArg, Format, InspectArgs, PerceiveArgs, PlanArgs,
-    ReplayArgs, StructuresArgs, SynthArgs,
+    BatchArgs, CampaignArgs, Cli, Command, ExportArgs, FamilyArg, Format, InspectArgs,
+    PerceiveArgs, PlanArgs, ReplayArgs, StructuresArgs, SynthArgs,
 };
 use duplo_batch::error::{EXIT_BAD_INPUT, InputError, exit_code, one_line, read_text};
 use duplo_batch::ingest::{self, OpenOptions, report::InspectReport};
@@ -76,6 +76,7 @@ fn run(cli: Cli) -> Result<ExitCode, Failure> {
         Command::Export(args) => cmd_export(&args),
         Command::Perceive(args) => cmd_perceive(&args),
         Command::Replay(args) => cmd_replay(&args),
+        Command::Batch(args) => cmd_batch(&args),
         Command::Plan(args) => cmd_plan(&args),
         Command::Structures(args) => cmd_structures(&args),
         Command::Synth(args) => cmd_synth(&args),
@@ -197,6 +198,7 @@ fn cmd_replay(args: &ReplayArgs) -> Result<ExitCode, Failure> {
         .transpose()?;
     let job = ReplayJob {
         output: args.output.clone(),
+        layout: duplo_batch::replay::tables::Layout::Flat,
         options: duplo_batch::replay::ReplayOptions {
             spec,
             ignore_events: args.ignore_events,
@@ -226,6 +228,31 @@ fn cmd_replay(args: &ReplayArgs) -> Result<ExitCode, Failure> {
         args.output.display()
     );
     Ok(ExitCode::SUCCESS)
+}
+
+fn cmd_batch(args: &BatchArgs) -> Result<ExitCode, Failure> {
+    use duplo_batch::batch::{BatchOptions, Shard, run_batch};
+    let shard = match &args.shard {
+        Some(text) => Shard::parse(text)?,
+        None => Shard::ALL,
+    };
+    let options = BatchOptions {
+        output: args.output.clone(),
+        jobs: usize::try_from(args.jobs).unwrap_or(1),
+        shard,
+        pipeline: args.pipeline.clone(),
+        sets: args.sets.clone(),
+        evaluate: args.evaluate,
+    };
+    let catalog = read_catalog(args.catalog.catalog.as_deref())?;
+    let bar = Bar::new(args.quiet.quiet, "runs");
+    let summary = run_batch(&args.inputs, &catalog, &options, &bar)?;
+    say!("{}", summary.to_text(&options));
+    Ok(if summary.errors.is_empty() {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::FAILURE
+    })
 }
 
 fn cmd_export(args: &ExportArgs) -> Result<ExitCode, Failure> {

@@ -11,6 +11,8 @@ pub trait Progress: Sync {
     fn start(&self, _total: u64, _what: &str) {}
     /// `n` more steps are done.
     fn advance(&self, _n: u64) {}
+    /// A short note beside the count (e.g. errors so far).
+    fn note(&self, _message: &str) {}
     /// The job is over.
     fn finish(&self) {}
 }
@@ -59,6 +61,10 @@ impl Progress for Bar {
 
     fn advance(&self, n: u64) {
         self.bar.inc(n);
+    }
+
+    fn note(&self, message: &str) {
+        self.bar.set_message(message.to_string());
     }
 
     fn finish(&self) {

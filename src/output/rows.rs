@@ -33,7 +33,7 @@ enum Col {
     U64(Vec<Option<u64>>),
     U32(Vec<Option<u32>>),
     F64(Vec<Option<f64>>),
-    Str(Vec<String>),
+    Str(Vec<Option<String>>),
     Bool(Vec<bool>),
 }
 
@@ -72,6 +72,8 @@ pub enum Cell<'a> {
     U32Opt(Option<u32>),
     F64(Option<f64>),
     Str(&'a str),
+    /// A nullable string.
+    StrOpt(Option<&'a str>),
     /// An owned string (a value made for the row).
     Text(String),
     Bool(bool),
@@ -84,6 +86,8 @@ pub struct RowTable {
     schema: Arc<Schema>,
     writer: Option<ArrowWriter<File>>,
     cols: Vec<Col>,
+    /// Per pushed cell: whether its column is written (see [`RowTable::create_omitting`]).
+    keep: Vec<bool>,
     rows: usize,
     written: u64,
 }
@@ -98,6 +102,29 @@ impl RowTable {
         name: &str,
         schema_version: &str,
     ) -> Result<RowTable, OutputError> {
+        RowTable::create_omitting(path, fields, &[], run_id, name, schema_version)
+    }
+
+    /// As [`RowTable::create`], without the columns named in `omit`: rows are still pushed
+    /// with every field's cell, and those cells are dropped (a batch's partition columns, which
+    /// its path holds).
+    pub fn create_omitting(
+        path: &Path,
+        fields: Vec<Field>,
+        omit: &[&str],
+        run_id: &str,
+        name: &str,
+        schema_version: &str,
+    ) -> Result<RowTable, OutputError> {
+        let keep: Vec<bool> = fields
+            .iter()
+            .map(|f| !omit.contains(&f.name().as_str()))
+            .collect();
+        let fields: Vec<Field> = fields
+            .into_iter()
+            .zip(&keep)
+            .filter_map(|(f, k)| k.then_some(f))
+            .collect();
         let schema = Arc::new(Schema::new(fields));
         let (pending, file) = Pending::create(path).map_err(|e| {
             OutputError::io(crate::output::atomic::tmp_path(path), "cannot create", e)
@@ -124,6 +151,7 @@ impl RowTable {
             schema,
             writer: Some(writer),
             cols,
+            keep,
             rows: 0,
             written: 0,
         })
@@ -131,15 +159,20 @@ impl RowTable {
 
     /// Appends one row (cells in the order of the fields).
     pub fn push(&mut self, row: &[Cell<'_>]) -> Result<(), OutputError> {
-        for (col, cell) in self.cols.iter_mut().zip(row) {
+        let kept = row
+            .iter()
+            .zip(&self.keep)
+            .filter_map(|(c, k)| k.then_some(c));
+        for (col, cell) in self.cols.iter_mut().zip(kept) {
             match (col, cell) {
                 (Col::Time(v), Cell::Time(x)) => v.push(*x),
                 (Col::U64(v), Cell::U64(x)) => v.push(*x),
                 (Col::U32(v), Cell::U32(x)) => v.push(Some(*x)),
                 (Col::U32(v), Cell::U32Opt(x)) => v.push(*x),
                 (Col::F64(v), Cell::F64(x)) => v.push(*x),
-                (Col::Str(v), Cell::Str(x)) => v.push((*x).to_string()),
-                (Col::Str(v), Cell::Text(x)) => v.push(x.clone()),
+                (Col::Str(v), Cell::Str(x)) => v.push(Some((*x).to_string())),
+                (Col::Str(v), Cell::StrOpt(x)) => v.push(x.map(str::to_string)),
+                (Col::Str(v), Cell::Text(x)) => v.push(Some(x.clone())),
                 (Col::Bool(v), Cell::Bool(x)) => v.push(*x),
                 _ => unreachable!("rows are built in schema order (checked by the tests)"),
             }

@@ -20,12 +20,14 @@ use crate::progress::Progress;
 use super::error::ReplayError;
 use super::evaluate::{Evaluation, evaluate};
 use super::run::{Replay, ReplayOptions, replay};
-use super::tables::{Rows, RunFacts, write};
+use super::tables::{Layout, Rows, RunFacts, write, write_evaluation};
 
 /// What `replay` was asked for besides the recording.
 #[derive(Debug, Clone, Default)]
 pub struct ReplayJob {
     pub output: PathBuf,
+    /// How the tables are laid out in `output` (flat files, or a batch's partitions).
+    pub layout: Layout,
     pub options: ReplayOptions,
     pub evaluate: bool,
 }
@@ -43,7 +45,7 @@ pub struct ReplayOutcome {
 }
 
 /// The `duplo` metadata value of `key` (empty when absent).
-fn metadata(rec: &Recording, key: &str) -> String {
+pub fn metadata(rec: &Recording, key: &str) -> String {
     rec.metadata()
         .iter()
         .filter(|m| m.name == "duplo")
@@ -77,9 +79,9 @@ pub fn run_replay(
         tier: &tier,
         pipeline: pipeline_name,
     };
-    let rows = write(&job.output, &facts, &replayed)?;
+    let rows = write(&job.output, job.layout, &facts, &replayed)?;
     if let Some(e) = &evaluation {
-        super::tables::write_evaluation(&job.output, &run_id, e)?;
+        write_evaluation(&job.output, job.layout, &facts, e)?;
     }
     Ok(ReplayOutcome {
         run_id,

@@ -7,7 +7,7 @@
 //! [`SCHEMA_VERSION`], checked against this list by the tests) come from it. Every row carries
 //! the run id; each file is written whole or not at all ([`RowTable`]).
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use arrow::datatypes::{DataType, Field, TimeUnit};
 use nalgebra::Isometry3;
@@ -643,15 +643,69 @@ pub fn schema_json(name: &str) -> Option<String> {
     serde_json::to_string_pretty(&doc).ok().map(|s| s + "\n")
 }
 
-fn create(dir: &Path, name: &str, run_id: &str) -> Result<RowTable, OutputError> {
+/// Where a run's tables go.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub enum Layout {
+    /// `DIR/NAME.parquet`, every column (`replay`).
+    #[default]
+    Flat,
+    /// `DIR/NAME/robot=R/tier=T/RUN_ID.parquet` (a batch's hive partitions), without the
+    /// `robot` and `tier` columns: the path holds them, as pyarrow, polars and DuckDB read
+    /// partitions. A run naming no tier goes to `tier=__HIVE_DEFAULT_PARTITION__` (null to
+    /// those readers).
+    Partitioned,
+}
+
+/// The hive partition columns of [`Layout::Partitioned`].
+pub const PARTITION_COLUMNS: [&str; 2] = ["robot", "tier"];
+
+/// The partition value of a run naming no tier.
+pub const NO_PARTITION: &str = "__HIVE_DEFAULT_PARTITION__";
+
+/// The path of table `name` of the run `facts` under `dir` in `layout`.
+pub fn table_path(dir: &Path, layout: Layout, facts: &RunFacts<'_>, name: &str) -> PathBuf {
+    match layout {
+        Layout::Flat => dir.join(format!("{name}.parquet")),
+        Layout::Partitioned => {
+            let value = |v: &str| {
+                if v.is_empty() {
+                    NO_PARTITION.to_string()
+                } else {
+                    v.to_string()
+                }
+            };
+            dir.join(name)
+                .join(format!("robot={}", value(facts.robot)))
+                .join(format!("tier={}", value(facts.tier)))
+                .join(format!("{}.parquet", facts.run_id))
+        }
+    }
+}
+
+fn create(
+    dir: &Path,
+    layout: Layout,
+    facts: &RunFacts<'_>,
+    name: &str,
+) -> Result<RowTable, OutputError> {
     let columns = COLUMNS
         .iter()
         .find(|(n, _, _)| *n == name)
         .map_or(&[][..], |(_, _, c)| *c);
-    RowTable::create(
-        &dir.join(format!("{name}.parquet")),
+    let path = table_path(dir, layout, facts, name);
+    if let Some(parent) = path.parent() {
+        std::fs::create_dir_all(parent)
+            .map_err(|e| OutputError::io(parent, "cannot create the output folder", e))?;
+    }
+    let omit: &[&str] = match layout {
+        Layout::Flat => &[],
+        Layout::Partitioned => &PARTITION_COLUMNS,
+    };
+    RowTable::create_omitting(
+        &path,
         columns.iter().map(field).collect(),
-        run_id,
+        omit,
+        facts.run_id,
         name,
         SCHEMA_VERSION,
     )
@@ -666,13 +720,15 @@ pub struct RunFacts<'a> {
     pub pipeline: &'a str,
 }
 
-/// Writes `evaluation.parquet` into `dir` (replay `--evaluate`).
+/// Writes the evaluation table of `facts`' run into `dir` in `layout` (replay `--evaluate`).
 pub fn write_evaluation(
     dir: &Path,
-    run_id: &str,
+    layout: Layout,
+    facts: &RunFacts<'_>,
     e: &super::evaluate::Evaluation,
 ) -> Result<u64, OutputError> {
-    let mut table = create(dir, "evaluation", run_id)?;
+    let run_id = facts.run_id;
+    let mut table = create(dir, layout, facts, "evaluation")?;
     for s in &e.steps {
         table.push(&[
             Cell::Str(run_id),
@@ -712,18 +768,22 @@ pub struct Rows {
     pub failures: u64,
 }
 
-/// Writes the five tables of `replay` into `dir` (created). Each file is whole or absent.
-pub fn write(dir: &Path, facts: &RunFacts<'_>, replay: &Replay) -> Result<Rows, OutputError> {
-    std::fs::create_dir_all(dir)
-        .map_err(|e| OutputError::io(dir, "cannot create the output folder", e))?;
+/// Writes the five tables of `replay` into `dir` (created) in `layout`. Each file is whole or
+/// absent.
+pub fn write(
+    dir: &Path,
+    layout: Layout,
+    facts: &RunFacts<'_>,
+    replay: &Replay,
+) -> Result<Rows, OutputError> {
     let id = facts.run_id;
-    let mut runs = create(dir, "runs", id)?;
+    let mut runs = create(dir, layout, facts, "runs")?;
     runs.push(&run_row(facts, replay))?;
-    let mut steps = create(dir, "steps", id)?;
+    let mut steps = create(dir, layout, facts, "steps")?;
     for row in step_rows(id, replay) {
         steps.push(&row)?;
     }
-    let mut phases = create(dir, "phases", id)?;
+    let mut phases = create(dir, layout, facts, "phases")?;
     let source = replay.timeline.source.name();
     for p in replay.timeline.phases() {
         phases.push(&[
@@ -738,7 +798,7 @@ pub fn write(dir: &Path, facts: &RunFacts<'_>, replay: &Replay) -> Result<Rows, 
             Cell::Str(source),
         ])?;
     }
-    let mut bricks = create(dir, "bricks", id)?;
+    let mut bricks = create(dir, layout, facts, "bricks")?;
     for b in &replay.structural.bricks {
         let e = b.error.as_ref();
         let mut row = vec![
@@ -758,7 +818,7 @@ pub fn write(dir: &Path, facts: &RunFacts<'_>, replay: &Replay) -> Result<Rows, 
         row.extend(pose_cells(b.realized.as_ref().map(|r| &r.pose)));
         bricks.push(&row)?;
     }
-    let mut failures = create(dir, "failures", id)?;
+    let mut failures = create(dir, layout, facts, "failures")?;
     for f in &replay.failures {
         failures.push(&failure_row(id, f))?;
     }
