@@ -107,6 +107,12 @@ struct Job {
     evaluate: bool,
 }
 
+/// An input identified: a run, or its error row.
+enum Identified {
+    Job(Box<Job>),
+    Failed(Entry),
+}
+
 /// An input after identification.
 enum Planned {
     Replay(Box<Job>),
@@ -144,38 +150,52 @@ pub fn run_batch(
         ..BatchSummary::default()
     };
     let mut to_run = Vec::new();
+    let mut entries = Vec::new();
     for p in planned {
         match p {
             Planned::Replay(job) => to_run.push(*job),
             Planned::Done => summary.already_done += 1,
-            Planned::Settled(entry) => {
-                record(out, &entry, &mut summary)?;
-            }
+            Planned::Settled(entry) => entries.push(publish_entry(out, entry)),
         }
     }
-    let entries = pool.install(|| replay_all(&to_run, catalog, options, jobs, progress));
+    entries.extend(pool.install(|| replay_all(&to_run, catalog, options, jobs, progress)));
+    let order: std::collections::HashMap<String, usize> = inputs
+        .iter()
+        .enumerate()
+        .map(|(i, input)| (input.name(), i))
+        .collect();
+    entries.sort_by_key(|e| order.get(&e.input).copied().unwrap_or(usize::MAX));
     for entry in entries {
-        record(out, &entry, &mut summary)?;
+        count(&entry, &mut summary);
     }
     summary.seconds = started.elapsed().as_secs_f64();
     Ok(summary)
 }
 
-/// Writes `entry`'s manifest part and counts it.
-fn record(out: &Path, entry: &Entry, summary: &mut BatchSummary) -> Result<(), BatchError> {
-    let path = manifest::part_path(out, &entry.input, primary_id(entry));
-    manifest::write(&path, entry)?;
+/// Writes `entry`'s manifest part (and, for a run now done, removes the part of an earlier
+/// failure to read it); a part that cannot be written makes the entry an error.
+fn publish_entry(out: &Path, mut entry: Entry) -> Entry {
+    let path = manifest::part_path(out, &entry.input, primary_id(&entry));
+    if let Err(e) = manifest::write(&path, &entry) {
+        entry.status = Status::Error;
+        entry.error = Some(e.to_string());
+        return entry;
+    }
+    if entry.status == Status::Ok {
+        remove_file(&manifest::part_path(out, &entry.input, None));
+    }
+    entry
+}
+
+/// Counts `entry` into `summary`.
+fn count(entry: &Entry, summary: &mut BatchSummary) {
     match entry.status {
-        Status::Ok => {
-            summary.replayed += 1;
-            remove_file(&manifest::part_path(out, &entry.input, None));
-        }
+        Status::Ok => summary.replayed += 1,
         Status::Skipped => summary.duplicates += 1,
         Status::Error => summary
             .errors
             .push((entry.input.clone(), entry.error.clone().unwrap_or_default())),
     }
-    Ok(())
 }
 
 /// The run id naming `entry`'s manifest part (none for a skipped duplicate: its part is named
@@ -189,16 +209,19 @@ fn primary_id(entry: &Entry) -> Option<&str> {
 
 /// Identifies every input (in parallel) and decides what to do with this shard's.
 fn plan(inputs: &[Input], options: &BatchOptions) -> Vec<Planned> {
-    let identified: Vec<Result<Job, Entry>> = inputs
+    let identified: Vec<Identified> = inputs
         .par_iter()
-        .map(|input| identify(input, options))
+        .map(|input| match identify(input, options) {
+            Ok(job) => Identified::Job(Box::new(job)),
+            Err(entry) => Identified::Failed(*entry),
+        })
         .collect();
     let mut first_of: std::collections::HashMap<String, String> = Default::default();
     let mut planned = Vec::new();
     for item in identified {
         let key = match &item {
-            Ok(job) => job.run_id.clone(),
-            Err(entry) => entry
+            Identified::Job(job) => job.run_id.clone(),
+            Identified::Failed(entry) => entry
                 .run_id
                 .clone()
                 .unwrap_or_else(|| manifest::input_key(&entry.input)),
@@ -207,8 +230,8 @@ fn plan(inputs: &[Input], options: &BatchOptions) -> Vec<Planned> {
             continue;
         }
         let job = match item {
-            Ok(job) => job,
-            Err(entry) => {
+            Identified::Job(job) => job,
+            Identified::Failed(entry) => {
                 planned.push(Planned::Settled(entry));
                 continue;
             }
@@ -227,14 +250,14 @@ fn plan(inputs: &[Input], options: &BatchOptions) -> Vec<Planned> {
         if manifest::is_done(&part, &job.pipeline_hash) {
             planned.push(Planned::Done);
         } else {
-            planned.push(Planned::Replay(Box::new(job)));
+            planned.push(Planned::Replay(job));
         }
     }
     planned
 }
 
 /// The run id and pipeline of `input`, or its error row.
-fn identify(input: &Input, options: &BatchOptions) -> Result<Job, Entry> {
+fn identify(input: &Input, options: &BatchOptions) -> Result<Job, Box<Entry>> {
     let path = match input {
         Input::Recording(path) => path,
         Input::Unusable { input, reason } => {
@@ -285,8 +308,8 @@ fn now_ns() -> i64 {
         .map_or(0, |d| i64::try_from(d.as_nanos()).unwrap_or(i64::MAX))
 }
 
-fn error_entry(input: &str, run_id: Option<&str>, message: String) -> Entry {
-    Entry {
+fn error_entry(input: &str, run_id: Option<&str>, message: String) -> Box<Entry> {
+    Box::new(Entry {
         input: input.to_string(),
         run_id: run_id.map(str::to_string),
         status: Status::Error,
@@ -297,7 +320,7 @@ fn error_entry(input: &str, run_id: Option<&str>, message: String) -> Entry {
         robot: None,
         tier: None,
         finished_at_ns: now_ns(),
-    }
+    })
 }
 
 impl Job {
@@ -317,8 +340,8 @@ impl Job {
     }
 }
 
-/// Replays `jobs` with `workers` workers, each one run at a time; the manifest rows in the
-/// order the runs finished.
+/// Replays `jobs` with `workers` workers, each one run at a time, each run's manifest part
+/// written as soon as it ends; the manifest rows in the order the runs finished.
 fn replay_all(
     jobs: &[Job],
     catalog: &Catalog,
@@ -334,7 +357,8 @@ fn replay_all(
         for _ in 0..workers.min(jobs.len()) {
             s.spawn(|_| {
                 while let Some(job) = jobs.get(next.fetch_add(1, Ordering::Relaxed)) {
-                    let entry = replay_one(job, catalog, &options.output);
+                    let entry =
+                        publish_entry(&options.output, replay_one(job, catalog, &options.output));
                     if entry.status == Status::Error {
                         let n = failed.fetch_add(1, Ordering::Relaxed) + 1;
                         progress.note(&format!("replay, {n} failed"));
