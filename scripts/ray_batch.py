@@ -16,8 +16,9 @@ shards 1..N together replay every input once and OUT holds, in content, what a l
 `duplo-batch batch INPUT... -o OUT` writes. The binary, the inputs, the pipeline file and OUT must
 therefore lie on a filesystem every node sees at the same paths (NFS, a cluster volume).
 
-`--binary` defaults to target/release/duplo-batch of the repository this script lies in, else
-`duplo-batch` on PATH. Each task asks Ray for one CPU (`--jobs J` for J > 1: J CPUs).
+`--binary` defaults to target/release/duplo-batch of the repository this script lies in (or
+$CARGO_TARGET_DIR/release/duplo-batch), else `duplo-batch` on PATH. Each task asks Ray for one
+CPU (with `--jobs J`: J CPUs).
 
 At the end the driver prints one combined summary (the sums of the tasks' replayed / already
 done / duplicate / failed counts, and every `failed:` line) and exits 1 when any input failed or
@@ -73,8 +74,10 @@ def parse_args(argv):
 
 
 def default_binary():
-    """This repository's release build, else `duplo-batch` on PATH."""
-    built = Path(__file__).resolve().parent.parent / "target" / "release" / "duplo-batch"
+    """This repository's release build (in CARGO_TARGET_DIR when set), else `duplo-batch` on
+    PATH."""
+    repo = Path(__file__).resolve().parent.parent
+    built = repo / os.environ.get("CARGO_TARGET_DIR", "target") / "release" / "duplo-batch"
     if built.is_file():
         return str(built)
     found = shutil.which("duplo-batch")
