@@ -5,9 +5,9 @@
                  [--evaluate] [--pipeline FILE] [--set K=V]...
 
 The driver connects to a Ray cluster (`ray.init(address=ADDR)`, default "auto": the cluster that
-`ray start` made on this machine, or RAY_ADDRESS) and runs N remote tasks (default: the cluster's
-CPUs, at most the number of recordings the inputs name). Task i runs, as a subprocess on whichever
-node Ray places it,
+`ray start` made on this machine, or RAY_ADDRESS) and runs N remote tasks (default: 4 per slot of
+the cluster, a slot being J CPUs, at most the number of recordings the inputs name, so that Ray
+evens out shards of uneven size). Task i runs, as a subprocess on whichever node Ray places it,
 
     duplo-batch batch INPUT... -o OUT --shard i/N -q [--jobs J] [--evaluate] [--pipeline FILE] ...
 
@@ -39,9 +39,13 @@ import ray
 SUMMARY = re.compile(
     r"^batch: (?P<inputs>\d+) inputs(?: \(shard \S+: (?P<in_shard>\d+)\))?: "
     r"(?P<replayed>\d+) replayed, (?P<done>\d+) already done \(skipped\), "
-    r"(?P<duplicate>\d+) duplicate, (?P<failed>\d+) failed in "
+    r"(?P<duplicate>\d+) duplicate, (?P<failed>\d+) failed in (?P<seconds>[0-9.]+) s"
 )
 RECORDING_SUFFIXES = (".mcap", ".bag", ".db3")
+# Shards by run id are uneven on few inputs (8 recordings in 2 shards came out 6 and 2), so the
+# default cuts more shards than the cluster runs at once and lets Ray hand them out as slots free
+# up; each extra task only re-identifies the inputs (hashes them: 0.1 s for 8 fixture-sized ones).
+SHARDS_PER_SLOT = 4
 
 
 def parse_args(argv):
@@ -54,7 +58,7 @@ def parse_args(argv):
     p.add_argument("--address", default="auto",
                    help='Ray cluster address (default "auto")')
     p.add_argument("--tasks", type=int, metavar="N",
-                   help="shards/tasks (default: cluster CPUs, at most the recordings)")
+                   help="shards/tasks (default: 4 x cluster CPUs / J, at most the recordings)")
     p.add_argument("--binary", metavar="PATH",
                    help="duplo-batch binary every node can run (default: this repository's "
                         "target/release/duplo-batch, else duplo-batch on PATH)")
@@ -134,7 +138,8 @@ def parse_summary(stdout):
     for line in stdout.splitlines():
         m = SUMMARY.match(line)
         if m:
-            counts = {k: int(v) for k, v in m.groupdict().items() if v is not None}
+            counts = {k: float(v) if k == "seconds" else int(v)
+                      for k, v in m.groupdict().items() if v is not None}
         elif line.startswith("failed: "):
             failed.append(line)
     if counts is None:
@@ -161,7 +166,8 @@ def main(argv):
     started = time.monotonic()
     ray.init(address=args.address, log_to_driver=False)
     cpus = int(ray.cluster_resources().get("CPU", 1))
-    tasks = args.tasks or max(1, min(cpus // args.jobs, count_recordings(args.inputs)))
+    slots = max(1, cpus // args.jobs)
+    tasks = args.tasks or min(SHARDS_PER_SLOT * slots, count_recordings(args.inputs))
     cwd = os.getcwd()
     task = run_shard.options(num_cpus=args.jobs)
     shards = list(range(1, tasks + 1))
@@ -170,6 +176,7 @@ def main(argv):
     totals = {"replayed": 0, "done": 0, "duplicate": 0, "failed": 0}
     inputs = 0
     failed_lines = []
+    shard_lines = []
     crashed = []
     for shard, result in sorted(collect(refs, shards), key=lambda r: r[0]):
         if isinstance(result, Exception):
@@ -182,6 +189,9 @@ def main(argv):
                            f"{tail[0]}")
             continue
         counts, failed = parsed
+        shard_lines.append(f"  task {shard}/{tasks} on {result['node']}: "
+                           f"{counts.get('in_shard', counts['inputs'])} of {counts['inputs']} "
+                           f"inputs in {counts['seconds']:.1f} s")
         inputs = counts["inputs"]
         for key in totals:
             totals[key] += counts[key]
@@ -190,7 +200,7 @@ def main(argv):
     print(f"ray batch: {inputs} inputs in {tasks} tasks: {totals['replayed']} replayed, "
           f"{totals['done']} already done (skipped), {totals['duplicate']} duplicate, "
           f"{totals['failed']} failed in {seconds:.1f} s -> {args.output}")
-    for line in failed_lines + crashed:
+    for line in shard_lines + failed_lines + crashed:
         print(line)
     ray.shutdown()
     return 1 if totals["failed"] or crashed else 0

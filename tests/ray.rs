@@ -207,7 +207,7 @@ fn the_ray_driver_writes_what_a_local_batch_writes() {
     assert_eq!(ray_summary.len(), 1, "{ray_text}");
     assert!(
         ray_summary[0].starts_with(
-            "ray batch: 3 inputs in 2 tasks: 2 replayed, 0 already done (skipped), 0 duplicate, 1 failed in "
+            "ray batch: 3 inputs in 3 tasks: 2 replayed, 0 already done (skipped), 0 duplicate, 1 failed in "
         ),
         "{ray_text}"
     );
