@@ -447,7 +447,9 @@ fn press_labels(s: &StepEvidence, r: &ReplaySettings, out: &mut Vec<Failure>) {
             s,
             Label::PressInstability,
             Some(s.knocked.len() as f64),
-            Some(r.knocked_m * MM),
+            // The count of bricks moved, against none allowed (the distance that counts as
+            // moved, `replay.knocked_m`, is in the evidence text).
+            Some(0.0),
             "bricks",
             t,
             format!(
