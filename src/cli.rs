@@ -48,6 +48,10 @@ pub enum Command {
     /// Simulate an assembly run (plan, motion, faults, RGB-D rendering) and record it as MCAP
     /// with the ground truth on /gt/*; prints a summary read back through our reader.
     Synth(SynthArgs),
+    /// The report of a batch OUT: the tier tables (Table 5.2 and 5.3 layouts), failure modes,
+    /// attempts, phase durations, failed runs' timelines and the failure gallery, as
+    /// report.md, a self-contained report.html, figures/*.png and tables.json.
+    Report(ReportArgs),
     /// A whole campaign of simulated runs over the tier structures, with the profile's robot
     /// and fault rates, and a campaign.csv manifest.
     SynthCampaign(CampaignArgs),
@@ -419,6 +423,23 @@ pub struct ReplayArgs {
     /// Print the summary as JSON.
     #[arg(long)]
     pub json: bool,
+    #[command(flatten)]
+    pub catalog: CatalogOpt,
+    #[command(flatten)]
+    pub quiet: QuietOpt,
+}
+
+#[derive(clap::Args)]
+pub struct ReportArgs {
+    /// The batch output folder (`duplo-batch batch ... -o OUT`).
+    pub batch: PathBuf,
+    /// Report folder (created if missing): report.md, report.html, figures/, tables.json.
+    #[arg(short, long, value_name = "DIR", default_value = "out/report")]
+    pub output: PathBuf,
+    /// A second batch to compare with: every table gets baseline and delta columns, every
+    /// figure the baseline beside it.
+    #[arg(long, value_name = "OUT2")]
+    pub baseline: Option<PathBuf>,
     #[command(flatten)]
     pub catalog: CatalogOpt,
     #[command(flatten)]

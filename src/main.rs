@@ -9,7 +9,7 @@ use anyhow::Context;
 use clap::Parser;
 use duplo_batch::cli::{
     CampaignArgs, Cli, Command, ExportArgs, FamilyArg, Format, InspectArgs, PerceiveArgs, PlanArgs,
-    ReplayArgs, StructuresArgs, SynthArgs,
+    ReplayArgs, ReportArgs, StructuresArgs, SynthArgs,
 };
 use duplo_batch::error::{EXIT_BAD_INPUT, InputError, exit_code, one_line, read_text};
 use duplo_batch::ingest::{self, OpenOptions, report::InspectReport};
@@ -76,6 +76,7 @@ fn run(cli: Cli) -> Result<ExitCode, Failure> {
         Command::Export(args) => cmd_export(&args),
         Command::Perceive(args) => cmd_perceive(&args),
         Command::Replay(args) => cmd_replay(&args),
+        Command::Report(args) => cmd_report(&args),
         Command::Plan(args) => cmd_plan(&args),
         Command::Structures(args) => cmd_structures(&args),
         Command::Synth(args) => cmd_synth(&args),
@@ -224,6 +225,31 @@ fn cmd_replay(args: &ReplayArgs) -> Result<ExitCode, Failure> {
         out.rows.bricks,
         out.rows.failures,
         args.output.display()
+    );
+    Ok(ExitCode::SUCCESS)
+}
+
+fn cmd_report(args: &ReportArgs) -> Result<ExitCode, Failure> {
+    use duplo_batch::report::{ReportJob, write_report};
+    let catalog = read_catalog(args.catalog.catalog.as_deref())?;
+    let job = ReportJob {
+        out: args.batch.clone(),
+        dir: args.output.clone(),
+        baseline: args.baseline.clone(),
+        catalog: &catalog,
+    };
+    let bar = Bar::new(args.quiet.quiet, "cases");
+    let summary = write_report(&job, &bar)?;
+    let baseline = summary
+        .baseline_runs
+        .map_or(String::new(), |n| format!(" against {n} baseline runs"));
+    sayln!(
+        "{} runs{baseline}; {} figures, gallery {} cases ({} not rendered) -> {}",
+        summary.runs,
+        summary.figures,
+        summary.gallery_cases,
+        summary.gallery_errors,
+        args.output.join("report.html").display()
     );
     Ok(ExitCode::SUCCESS)
 }
