@@ -4,133 +4,32 @@
 //! headless Chromium), the baseline's deltas, the failure gallery's cases, and the one-line
 //! error of a broken or missing part.
 //!
-//! Until `batch` lands, the batch OUT is made here: `replay --evaluate` on each fixture, its
-//! tables moved into the hive layout of `batch` (without the partition columns) and a manifest
-//! part written beside them.
+//! The batch is `duplo-batch batch datasets/fixtures -o OUT --evaluate`.
 
 mod common;
 
 use std::collections::BTreeMap;
-use std::fs::File;
 use std::path::{Path, PathBuf};
-use std::sync::{Arc, OnceLock};
+use std::sync::OnceLock;
 
-use arrow::array::{ArrayRef, Float64Array, RecordBatch, StringArray, TimestampNanosecondArray};
-use arrow::datatypes::{DataType, Field, Schema, TimeUnit};
 use common::{peer_json, run, stderr, stdout};
-use parquet::arrow::ArrowWriter;
-use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
 use serde_json::Value;
-
-const FIXTURES: [&str; 4] = [
-    "tier1-ur5-clean",
-    "tier2-panda-missed-grasp",
-    "tier3-panda-offcenter-offset",
-    "tier3-ur5-tilt-insertion",
-];
-const TABLES: [&str; 6] = [
-    "runs",
-    "steps",
-    "phases",
-    "bricks",
-    "failures",
-    "evaluation",
-];
 
 fn fixture(name: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("datasets/fixtures/{name}.mcap"))
 }
 
-/// A table part without the partition columns, as `batch` writes it.
-fn write_part(from: &Path, to: &Path) {
-    let reader = ParquetRecordBatchReaderBuilder::try_new(File::open(from).unwrap())
-        .unwrap()
-        .build()
-        .unwrap();
-    let batches: Vec<RecordBatch> = reader.map(Result::unwrap).collect();
-    let schema = batches[0].schema();
-    let keep: Vec<usize> = (0..schema.fields().len())
-        .filter(|&i| !["robot", "tier"].contains(&schema.field(i).name().as_str()))
-        .collect();
-    let projected = Arc::new(schema.project(&keep).unwrap());
-    std::fs::create_dir_all(to.parent().unwrap()).unwrap();
-    let mut w = ArrowWriter::try_new(File::create(to).unwrap(), projected, None).unwrap();
-    for b in &batches {
-        w.write(&b.project(&keep).unwrap()).unwrap();
-    }
-    w.close().unwrap();
-}
-
-/// One manifest part of an ok run.
-fn write_manifest(out: &Path, input: &Path, run_id: &str, robot: &str, tier: &str) {
-    let utc = Some("UTC".into());
-    let strings = [
-        ("input", input.to_str().unwrap()),
-        ("run_id", run_id),
-        ("status", "ok"),
-        ("tool_version", "duplo-batch 0.1.0"),
-        ("pipeline", "embedded"),
-        ("pipeline_hash", "test"),
-        ("robot", robot),
-        ("tier", tier),
-    ];
-    let mut fields: Vec<Field> = strings
-        .iter()
-        .map(|(n, _)| Field::new(*n, DataType::Utf8, true))
-        .collect();
-    let mut columns: Vec<ArrayRef> = strings
-        .iter()
-        .map(|(_, v)| Arc::new(StringArray::from(vec![Some(*v)])) as ArrayRef)
-        .collect();
-    fields.push(Field::new("error", DataType::Utf8, true));
-    columns.push(Arc::new(StringArray::from(vec![None::<&str>])));
-    fields.push(Field::new("seconds", DataType::Float64, false));
-    columns.push(Arc::new(Float64Array::from(vec![1.0])));
-    fields.push(Field::new(
-        "finished_at",
-        DataType::Timestamp(TimeUnit::Nanosecond, utc.clone()),
-        false,
-    ));
-    columns.push(Arc::new(
-        TimestampNanosecondArray::from(vec![0i64]).with_timezone("UTC"),
-    ));
-    let batch = RecordBatch::try_new(Arc::new(Schema::new(fields)), columns).unwrap();
-    let path = out.join("manifest").join(format!("{run_id}.parquet"));
-    std::fs::create_dir_all(path.parent().unwrap()).unwrap();
-    let mut w = ArrowWriter::try_new(File::create(path).unwrap(), batch.schema(), None).unwrap();
-    w.write(&batch).unwrap();
-    w.close().unwrap();
-}
-
-/// Replays `recording` and adds its parts and manifest row to the batch at `out`.
-fn add_run(out: &Path, work: &Path, recording: &Path) -> String {
-    let name = recording.file_stem().unwrap().to_str().unwrap();
-    let dir = work.join(name);
+/// `batch INPUT -o OUT --evaluate`, checked to succeed.
+fn run_batch(input: &Path, out: &Path) {
     let o = run(&[
-        "replay",
-        recording.to_str().unwrap(),
+        "batch",
+        input.to_str().unwrap(),
         "-o",
-        dir.to_str().unwrap(),
+        out.to_str().unwrap(),
         "--evaluate",
-        "--json",
         "-q",
     ]);
     assert!(o.status.success(), "{}", stderr(&o));
-    let summary: Value = serde_json::from_str(&stdout(&o)).unwrap();
-    let run_id = summary["run_id"].as_str().unwrap().to_string();
-    let robot = summary["robot"].as_str().unwrap();
-    let tier = match summary["tier"].as_str().unwrap() {
-        "" => "__HIVE_DEFAULT_PARTITION__",
-        t => t,
-    };
-    for table in TABLES {
-        let part = out
-            .join(table)
-            .join(format!("robot={robot}/tier={tier}/{run_id}.parquet"));
-        write_part(&dir.join(format!("{table}.parquet")), &part);
-    }
-    write_manifest(out, recording, &run_id, robot, tier);
-    run_id
 }
 
 /// The batch OUT of the four fixtures, made once for every test of this file.
@@ -138,10 +37,8 @@ fn batch() -> &'static Path {
     static OUT: OnceLock<tempfile::TempDir> = OnceLock::new();
     OUT.get_or_init(|| {
         let tmp = tempfile::tempdir().unwrap();
-        let out = tmp.path().join("out");
-        for name in FIXTURES {
-            add_run(&out, &tmp.path().join("replays"), &fixture(name));
-        }
+        let fixtures = Path::new(env!("CARGO_MANIFEST_DIR")).join("datasets/fixtures");
+        run_batch(&fixtures, &tmp.path().join("out"));
         tmp
     })
     .path()
@@ -469,7 +366,7 @@ fn a_gone_recording_is_listed_with_its_error() {
     let out = tmp.path().join("out");
     let copy = tmp.path().join("tier2-panda-missed-grasp.mcap");
     std::fs::copy(fixture("tier2-panda-missed-grasp"), &copy).unwrap();
-    add_run(&out, &tmp.path().join("replays"), &copy);
+    run_batch(&copy, &out);
     std::fs::remove_file(&copy).unwrap();
     let dir = tmp.path().join("report");
     report(&out, &dir, &[]);
