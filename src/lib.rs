@@ -33,6 +33,7 @@ pub mod pipeline;
 pub mod plan;
 pub mod progress;
 pub mod replay;
+pub mod report;
 pub mod robot;
 pub mod sync;
 pub mod synth;

@@ -21,9 +21,9 @@ use super::signals::Signals;
 /// A brick must have been seen in this share of an interval's frames to count as there.
 const MIN_SHARE: f64 = 0.3;
 /// The placed brick is the one nearest the release point, within this (m).
-const PLACE_RADIUS_M: f64 = 0.04;
+pub const PLACE_RADIUS_M: f64 = 0.04;
 /// A grasped brick is the resting one nearest the closure point, within this (m).
-const GRASP_RADIUS_M: f64 = 0.06;
+pub const GRASP_RADIUS_M: f64 = 0.06;
 /// The name of a placement carried from the grasp by the arm's motion (then the step).
 const RELEASED: &str = "released ";
 /// A brick knocked off lands at least this far from where it stood (m): farther than a stud

@@ -1,0 +1,3 @@
+//! Reports over a batch: tier tables, figures and the failure gallery.
+
+pub mod gallery;
