@@ -198,15 +198,14 @@ fn the_html_is_self_contained_and_inlines_every_figure() {
     let dir = reported();
     let html = std::fs::read_to_string(dir.join("report.html")).unwrap();
     let md = std::fs::read_to_string(dir.join("report.md")).unwrap();
+    let text = without_data_uris(&html);
     for external in [
         "http:", "https:", "//", "url(", "@import", "<script", "<link",
     ] {
-        let hits: Vec<&str> = html
-            .match_indices(external)
-            .map(|(i, _)| &html[i.saturating_sub(40)..(i + 40).min(html.len())])
-            .filter(|ctx| !ctx.contains("data:image/png;base64,"))
-            .collect();
-        assert!(hits.is_empty(), "{external} in report.html: {hits:?}");
+        let at = text
+            .find(external)
+            .map(|i| &text[i.saturating_sub(60)..(i + 60).min(text.len())]);
+        assert_eq!(at, None, "{external} in report.html");
     }
     let srcs: Vec<&str> = html.split("src=\"").skip(1).collect();
     assert!(srcs.iter().all(|s| s.starts_with("data:image/png;base64,")));
@@ -228,6 +227,20 @@ fn the_html_is_self_contained_and_inlines_every_figure() {
     ] {
         assert!(md.contains(section) && html.contains(section), "{section}");
     }
+}
+
+/// The page with the payload of every `data:` URI removed (base64 holds `//`).
+fn without_data_uris(html: &str) -> String {
+    let mut parts = html.split("data:image/png;base64,");
+    let mut text = parts.next().unwrap_or_default().to_string();
+    for part in parts {
+        let payload = part
+            .find(|c: char| !(c.is_ascii_alphanumeric() || "+/=".contains(c)))
+            .unwrap_or(part.len());
+        text.push_str("data:");
+        text.push_str(&part[payload..]);
+    }
+    text
 }
 
 #[test]
@@ -355,9 +368,16 @@ fn every_failure_mode_has_its_gallery_cases_listed() {
             "{label} in the gallery"
         );
     }
-    // Each case is either an image or says why not, naming the run and the step.
-    let cases = gallery.lines().filter(|l| l.contains(": run ")).count();
-    assert_eq!(cases, 5, "{gallery}");
+    // One case per label of the fixtures, each drawn from its recording.
+    let images = gallery.matches("](figures/gallery-").count();
+    assert_eq!(images, 5, "{gallery}");
+    assert!(!gallery.contains("not shown"), "{gallery}");
+    let figures = figures_of(reported());
+    let (dims, inked) = png_facts(&figures["gallery-missed_grasp-1.png"]);
+    assert!(
+        dims.0 >= 200 && dims.1 >= 200 && inked > 0.5,
+        "{dims:?} {inked}"
+    );
 }
 
 #[test]

@@ -138,6 +138,16 @@ pub fn gallery(batch: &Batch, catalog: &Catalog, progress: &dyn Progress) -> Gal
     Gallery { modes }
 }
 
+/// A case's tier and whether its label is the step's primary one (`tier 3, primary label`).
+pub fn context(shown: &Shown) -> String {
+    let kind = if shown.primary {
+        "primary"
+    } else {
+        "secondary"
+    };
+    format!("{}, {kind} label", tier_name(&shown.tier))
+}
+
 /// A case in words: run, tier, step, brick, the value against its threshold.
 pub fn describe(shown: &Shown) -> String {
     let c = &shown.case;

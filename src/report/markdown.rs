@@ -1,4 +1,5 @@
-//! `report.md`: the document as Markdown, tables as pipe tables, figures linked by file.
+//! `report.md`: the document as Markdown, tables as pipe tables, figures linked by file with
+//! their caption below.
 
 use super::doc::{Block, Table};
 
@@ -13,7 +14,11 @@ pub fn markdown(blocks: &[Block]) -> String {
             Block::Text(text) => md.push_str(&format!("{text}\n\n")),
             Block::Table(table) => md.push_str(&pipe_table(table)),
             Block::Image(image) => {
-                md.push_str(&format!("![{}]({})\n\n", cell(&image.caption), image.file));
+                let name = image.file.rsplit('/').next().unwrap_or(&image.file);
+                md.push_str(&format!(
+                    "![{name}]({})\n\n{}\n\n",
+                    image.file, image.caption
+                ));
             }
         }
     }

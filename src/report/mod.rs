@@ -477,16 +477,15 @@ fn gallery_blocks(gallery: &Gallery) -> Vec<Block> {
     for (label, shown) in &gallery.modes {
         blocks.push(Block::Heading(3, label.clone()));
         for (i, s) in shown.iter().enumerate() {
-            let what = cases::describe(s);
             blocks.push(match &s.image {
                 Ok(img) => Block::Image(Image {
                     file: format!("figures/gallery-{label}-{}.png", i + 1),
-                    caption: format!("{what}. {}", img.caption),
+                    caption: format!("{}: {}", cases::context(s), img.caption),
                     png: img.png.clone(),
                     width: img.width,
                     height: img.height,
                 }),
-                Err(e) => Block::Text(format!("{what}: not shown: {e}")),
+                Err(e) => Block::Text(format!("{}: not shown: {e}", cases::describe(s))),
             });
         }
     }
