@@ -6,7 +6,8 @@
 //! tables must then hold its part `<table>/robot=…/tier=…/<run_id>.parquet` (a missing one is an
 //! error naming the file). Parts of runs the manifest does not list as ok (an interrupted
 //! batch's leftovers) are counted and ignored. Hidden entries (`.staging/`, `*.tmp`) are never
-//! read. `evaluation/` is read only where the batch has one (`batch --evaluate`).
+//! read. `evaluation/` is read only where the batch has one (`batch --evaluate`), and only for
+//! the runs it holds (a recording without ground truth has none).
 
 use std::collections::BTreeMap;
 use std::fs::File;
@@ -161,7 +162,7 @@ pub fn read_batch(out: &Path) -> Result<Batch, ReportError> {
         if !required && !dir.exists() {
             return Ok(None);
         }
-        let (parts, extra) = parts_of(&dir, &done)?;
+        let (parts, extra) = parts_of(&dir, &done, required)?;
         ignored += extra;
         Ok(Some(parts))
     };
@@ -195,11 +196,12 @@ struct Part {
     partition: Partition,
 }
 
-/// The parts of `dir` for the runs in `done`, one per run (a missing one is an error), and how
-/// many other parts it holds.
+/// The parts of `dir` for the runs in `done`, one per run (with `every_run`, a missing one is an
+/// error), and how many other parts it holds.
 fn parts_of(
     dir: &Path,
     done: &BTreeMap<&str, &Partition>,
+    every_run: bool,
 ) -> Result<(Vec<Part>, usize), ReportError> {
     if !dir.is_dir() {
         return Err(ReportError::NoTable {
@@ -225,7 +227,9 @@ fn parts_of(
         };
         by_run.insert(part.run_id.clone(), part);
     }
-    let missing = done.iter().find(|(id, _)| !by_run.contains_key(**id));
+    let missing = done
+        .iter()
+        .find(|(id, _)| every_run && !by_run.contains_key(**id));
     if let Some((id, partition)) = missing {
         return Err(ReportError::MissingPart {
             path: part_path(dir, partition, id),
