@@ -56,6 +56,9 @@ pub enum Command {
     /// attempts, phase durations, failed runs' timelines and the failure gallery, as
     /// report.md, a self-contained report.html, figures/*.png and tables.json.
     Report(ReportArgs),
+    /// Check a batch's outcomes against an expectations file (per recording: success, labels,
+    /// metric bounds); exits 1 listing every recording that differs, 0 when all hold (for CI).
+    Check(CheckArgs),
     /// A whole campaign of simulated runs over the tier structures, with the profile's robot
     /// and fault rates, and a campaign.csv manifest.
     SynthCampaign(CampaignArgs),
@@ -431,6 +434,17 @@ pub struct ReplayArgs {
     pub catalog: CatalogOpt,
     #[command(flatten)]
     pub quiet: QuietOpt,
+}
+
+#[derive(clap::Args)]
+pub struct CheckArgs {
+    /// The batch's output folder (what `batch -o OUT` wrote).
+    #[arg(value_name = "OUT")]
+    pub batch: PathBuf,
+    /// The expectations file (YAML: runs: <recording>: success, labels, metrics bounds), e.g.
+    /// datasets/fixtures/expected.yaml.
+    #[arg(long, value_name = "FILE")]
+    pub expect: PathBuf,
 }
 
 #[derive(clap::Args)]

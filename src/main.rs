@@ -8,7 +8,7 @@ use std::process::ExitCode;
 use anyhow::Context;
 use clap::Parser;
 use duplo_batch::cli::{
-    BatchArgs, CampaignArgs, Cli, Command, ExportArgs, FamilyArg, Format, InspectArgs,
+    BatchArgs, CampaignArgs, CheckArgs, Cli, Command, ExportArgs, FamilyArg, Format, InspectArgs,
     PerceiveArgs, PlanArgs, ReplayArgs, ReportArgs, StructuresArgs, SynthArgs,
 };
 use duplo_batch::error::{EXIT_BAD_INPUT, InputError, exit_code, one_line, read_text};
@@ -77,6 +77,7 @@ fn run(cli: Cli) -> Result<ExitCode, Failure> {
         Command::Perceive(args) => cmd_perceive(&args),
         Command::Replay(args) => cmd_replay(&args),
         Command::Report(args) => cmd_report(&args),
+        Command::Check(args) => cmd_check(&args),
         Command::Batch(args) => cmd_batch(&args),
         Command::Plan(args) => cmd_plan(&args),
         Command::Structures(args) => cmd_structures(&args),
@@ -254,6 +255,16 @@ fn cmd_report(args: &ReportArgs) -> Result<ExitCode, Failure> {
         args.output.join("report.html").display()
     );
     Ok(ExitCode::SUCCESS)
+}
+
+fn cmd_check(args: &CheckArgs) -> Result<ExitCode, Failure> {
+    let report = duplo_batch::report::check::check(&args.batch, &args.expect)?;
+    say!("{}", report.to_text(&args.expect));
+    Ok(if report.passed() {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::FAILURE
+    })
 }
 
 fn cmd_batch(args: &BatchArgs) -> Result<ExitCode, Failure> {

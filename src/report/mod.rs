@@ -13,6 +13,7 @@
 //! phase's boxes, and the baseline's failed runs get their timelines too.
 
 pub mod cases;
+pub mod check;
 pub mod doc;
 pub mod error;
 pub mod figures;
