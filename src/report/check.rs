@@ -54,8 +54,11 @@ impl CheckError {
     }
 }
 
+/// How a metric is read from a run.
+pub type Metric = fn(&Run) -> f64;
+
 /// The metrics a bound may name, with how each is read from a run.
-pub const METRICS: [(&str, fn(&Run) -> f64); 6] = [
+pub const METRICS: [(&str, Metric); 6] = [
     ("execution_accuracy", |r| r.execution_accuracy),
     ("planning_time_s", |r| r.planning_time_s),
     ("manipulation_time_s", |r| r.manipulation_time_s),
@@ -325,9 +328,10 @@ fn label_difference(want: &BTreeSet<&str>, got: &BTreeSet<&str>) -> String {
 }
 
 fn bound_problem(name: &str, bound: &Bound, value: f64) -> Option<String> {
-    let below = bound.min.is_some_and(|m| !(value >= m));
-    let above = bound.max.is_some_and(|m| !(value <= m));
-    if !(below || above) {
+    let within = |lo: Option<f64>, hi: Option<f64>| {
+        lo.is_none_or(|m| value >= m) && hi.is_none_or(|m| value <= m)
+    };
+    if within(bound.min, bound.max) {
         return None;
     }
     let range = match (bound.min, bound.max) {
