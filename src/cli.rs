@@ -167,6 +167,40 @@ fn seconds(text: &str) -> Result<f64, String> {
     number_in(text, |v| v > 0.0 && v <= 86_400.0, "s", "(0, 86400]")
 }
 
+/// The tiers of a campaign, ascending, each once.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct TierList(pub Vec<u32>);
+
+/// One tier number of a tier list, 1 to 4.
+fn tier_number(text: &str) -> Result<u32, String> {
+    match text.trim().parse::<u32>() {
+        Ok(t @ 1..=4) => Ok(t),
+        _ => Err(format!("{:?} is not a tier (1 to 4)", text.trim())),
+    }
+}
+
+/// A tier list: comma-separated tiers (1 to 4) and ranges `A-B` with A ≤ B, e.g. `1-3`,
+/// `1,2,4`.
+pub fn tier_list(text: &str) -> Result<TierList, String> {
+    let mut tiers = Vec::new();
+    for part in text.split(',') {
+        let (lo, hi) = match part.split_once('-') {
+            Some((a, b)) => (tier_number(a)?, tier_number(b)?),
+            None => {
+                let t = tier_number(part)?;
+                (t, t)
+            }
+        };
+        if lo > hi {
+            return Err(format!("range {:?} runs backwards", part.trim()));
+        }
+        tiers.extend(lo..=hi);
+    }
+    tiers.sort_unstable();
+    tiers.dedup();
+    Ok(TierList(tiers))
+}
+
 /// A gripper opening in millimetres, above 0 and at most 1000.
 fn millimetres(text: &str) -> Result<f64, String> {
     number_in(text, |v| v > 0.0 && v <= 1000.0, "mm", "(0, 1000]")
@@ -249,6 +283,9 @@ pub struct CampaignArgs {
     /// Runs per tier: the first N structures of each tier folder (1 to 10000).
     #[arg(long, default_value_t = 5, value_parser = clap::value_parser!(u64).range(1..=10_000))]
     pub per_tier: u64,
+    /// Tiers to run: a list of tiers 1 to 4 and ranges, e.g. `1-3` or `1,2,4`. Default: all.
+    #[arg(long, value_name = "LIST", default_value = "1-4", value_parser = tier_list)]
+    pub tiers: TierList,
     /// Folder with tier1..tier4 of target specs. Default: the shipped tier structures
     /// (datasets/structures/tier1..4, built into the binary).
     #[arg(long, value_name = "DIR")]
@@ -536,6 +573,44 @@ impl PlanArgs {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    fn tiers_of(args: &[&str]) -> Result<Vec<u32>, clap::Error> {
+        let mut argv = vec![
+            "duplo-batch",
+            "synth-campaign",
+            "--profile",
+            "real-ur5",
+            "-o",
+            "x",
+        ];
+        argv.extend(args);
+        match Cli::try_parse_from(argv)?.command {
+            Command::SynthCampaign(a) => Ok(a.tiers.0),
+            _ => unreachable!("parsed as synth-campaign"),
+        }
+    }
+
+    #[test]
+    fn campaign_tiers_take_lists_and_ranges_and_default_to_all() {
+        assert_eq!(tiers_of(&[]).unwrap(), [1, 2, 3, 4]);
+        assert_eq!(tiers_of(&["--tiers", "1-3"]).unwrap(), [1, 2, 3]);
+        assert_eq!(tiers_of(&["--tiers", "3,1, 2"]).unwrap(), [1, 2, 3]);
+        assert_eq!(tiers_of(&["--tiers=4,2-3,3"]).unwrap(), [2, 3, 4]);
+    }
+
+    #[test]
+    fn campaign_tiers_out_of_range_or_malformed_are_refused_naming_the_part() {
+        for (list, want) in [
+            ("1-5", "\"5\" is not a tier (1 to 4)"),
+            ("0", "\"0\" is not a tier (1 to 4)"),
+            ("1,,2", "\"\" is not a tier (1 to 4)"),
+            ("a", "\"a\" is not a tier (1 to 4)"),
+            ("3-1", "range \"3-1\" runs backwards"),
+        ] {
+            let err = tiers_of(&["--tiers", list]).err().unwrap().to_string();
+            assert!(err.contains(want), "{list}: {err}");
+        }
+    }
 
     fn camera_of(args: &[&str]) -> Result<CameraSettings, clap::Error> {
         let mut argv = vec!["duplo-batch", "synth"];

@@ -434,6 +434,7 @@ fn cmd_synth_campaign(args: &CampaignArgs) -> Result<ExitCode, Failure> {
     let quiet = args.quiet.quiet;
     let config = CampaignConfig {
         per_tier: args.per_tier as usize,
+        tiers: args.tiers.0.clone(),
         structures: args.structures.clone(),
         camera: args.camera.settings(),
         seed: args.seed,

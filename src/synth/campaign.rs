@@ -1,5 +1,5 @@
 //! A benchmark campaign of simulated runs (`duplo-batch synth-campaign`): the first N tier
-//! structures of each tier (the shipped ones of `datasets/structures/tier1..4`, embedded in the
+//! structures of each chosen tier (all four by default; the shipped ones of `datasets/structures/tier1..4`, embedded in the
 //! binary, or a folder's `tier1..4`), each run once with the campaign profile's robot, speeds and
 //! fault rates, one seed per run, written as `DIR/tierK/<spec>.mcap` with a `DIR/campaign.csv`
 //! manifest.
@@ -21,6 +21,9 @@ use super::recording::{Progress, RunSummary, synthesize};
 use super::run::{CameraSettings, DEFAULT_TIME_LIMIT_S, RunConfig};
 use super::tier_specs::TIER_STRUCTURES;
 
+/// The tiers of the shipped structures.
+pub const ALL_TIERS: [u32; 4] = [1, 2, 3, 4];
+
 /// The manifest's columns.
 pub const MANIFEST_COLUMNS: [&str; 11] = [
     "file",
@@ -41,6 +44,8 @@ pub const MANIFEST_COLUMNS: [&str; 11] = [
 pub struct CampaignConfig {
     pub profile: CampaignProfile,
     pub per_tier: usize,
+    /// The tiers to run (each 1 to 4), in order.
+    pub tiers: Vec<u32>,
     /// Folder holding `tier1` … `tier4` with the specs; `None`: the shipped tier structures.
     pub structures: Option<PathBuf>,
     pub output: PathBuf,
@@ -54,12 +59,13 @@ pub struct CampaignConfig {
 }
 
 impl CampaignConfig {
-    /// A campaign of `profile` into `output`: 5 shipped structures per tier, the default camera,
-    /// seed 0, the default time limit, rendered.
+    /// A campaign of `profile` into `output`: 5 shipped structures of each of the four tiers,
+    /// the default camera, seed 0, the default time limit, rendered.
     pub fn new(profile: CampaignProfile, output: PathBuf) -> CampaignConfig {
         CampaignConfig {
             profile,
             per_tier: 5,
+            tiers: ALL_TIERS.to_vec(),
             structures: None,
             output,
             camera: CameraSettings::default(),
@@ -125,10 +131,11 @@ struct Job {
     source: SpecSource,
 }
 
-/// The first `n` shipped structures of each tier.
-fn embedded_jobs(n: usize) -> Vec<Job> {
-    (1..=4u32)
-        .flat_map(|tier| {
+/// The first `n` shipped structures of each of `tiers`.
+fn embedded_jobs(n: usize, tiers: &[u32]) -> Vec<Job> {
+    tiers
+        .iter()
+        .flat_map(|&tier| {
             TIER_STRUCTURES
                 .iter()
                 .filter(move |(t, _, _)| *t == tier)
@@ -162,15 +169,16 @@ fn tier_files(dir: &Path, n: usize) -> Result<Vec<PathBuf>, SynthError> {
     Ok(files)
 }
 
-/// The first `n` specs of each `tierK` folder under `root`; every folder must exist.
-fn folder_jobs(root: &Path, n: usize) -> Result<Vec<Job>, SynthError> {
+/// The first `n` specs of each `tierK` folder under `root` for K in `tiers`; every one of those
+/// folders must exist.
+fn folder_jobs(root: &Path, n: usize, tiers: &[u32]) -> Result<Vec<Job>, SynthError> {
     if !root.is_dir() {
         return Err(SynthError::MissingFolder {
             path: root.to_path_buf(),
         });
     }
     let mut jobs = Vec::new();
-    for tier in 1..=4u32 {
+    for &tier in tiers {
         for path in tier_files(&root.join(format!("tier{tier}")), n)? {
             jobs.push(Job {
                 tier,
@@ -348,8 +356,8 @@ pub fn run_campaign(
     frame_progress: &dyn Progress,
 ) -> Result<Vec<CampaignRun>, SynthError> {
     let jobs = match &config.structures {
-        Some(root) => folder_jobs(root, config.per_tier)?,
-        None => embedded_jobs(config.per_tier),
+        Some(root) => folder_jobs(root, config.per_tier, &config.tiers)?,
+        None => embedded_jobs(config.per_tier, &config.tiers),
     };
     std::fs::create_dir_all(&config.output).map_err(|e| SynthError::Io {
         path: config.output.clone(),
@@ -387,7 +395,7 @@ mod tests {
 
     #[test]
     fn embedded_jobs_take_the_first_of_each_tier_in_order() {
-        let jobs = embedded_jobs(2);
+        let jobs = embedded_jobs(2, &ALL_TIERS);
         let names: Vec<_> = jobs
             .iter()
             .map(|j| format!("tier{}/{}", j.tier, j.name))
@@ -405,6 +413,28 @@ mod tests {
                 "tier4/task_002"
             ]
         );
+    }
+
+    #[test]
+    fn embedded_jobs_take_only_the_chosen_tiers() {
+        let jobs = embedded_jobs(3, &[1, 3]);
+        let tiers: Vec<u32> = jobs.iter().map(|j| j.tier).collect();
+        assert_eq!(tiers, [1, 1, 1, 3, 3, 3]);
+    }
+
+    #[test]
+    fn a_folder_campaign_needs_only_the_chosen_tier_folders() {
+        let root = std::env::temp_dir().join(format!("duplo-tiers-{}", std::process::id()));
+        let tier2 = root.join("tier2");
+        std::fs::create_dir_all(&tier2).unwrap();
+        std::fs::write(tier2.join("b.yaml"), "blocks: []").unwrap();
+        std::fs::write(tier2.join("a.yaml"), "blocks: []").unwrap();
+        let jobs = folder_jobs(&root, 5, &[2]).unwrap();
+        let names: Vec<&str> = jobs.iter().map(|j| j.name.as_str()).collect();
+        assert_eq!(names, ["a", "b"]);
+        let err = folder_jobs(&root, 5, &[1, 2]).err().unwrap();
+        assert!(err.to_string().ends_with("tier1: no such folder"), "{err}");
+        std::fs::remove_dir_all(&root).unwrap();
     }
 
     #[test]
@@ -456,7 +486,7 @@ mod tests {
 
     #[test]
     fn a_missing_folder_is_named() {
-        let err = folder_jobs(Path::new("/nonexistent/structures"), 1)
+        let err = folder_jobs(Path::new("/nonexistent/structures"), 1, &ALL_TIERS)
             .err()
             .unwrap();
         assert!(err.is_bad_input());
