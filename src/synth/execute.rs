@@ -961,7 +961,10 @@ impl<'a> Exec<'a> {
         let mut attempt = 1u32;
         let nominal_tcp = loop {
             self.event(k, "PERCEIVE", attempt, "ok", String::new());
-            self.wait(p.perceive_s, None)?;
+            self.wait(
+                p.perceive_s + p.perceive_per_brick_s * self.bricks.len() as f64,
+                None,
+            )?;
             let aim = self.aim(action, &faults, phantoms > 0, phantoms == 0 && misses > 0);
             let grasp = self.choose_grasp(&aim, action);
             let hover = lifted(&grasp, p.hover_m);
