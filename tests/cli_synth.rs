@@ -328,6 +328,46 @@ fn a_campaign_of_the_shipped_structures_runs_from_any_directory() {
 }
 
 #[test]
+fn a_campaign_runs_only_the_tiers_asked_for_and_refuses_a_tier_beyond_4() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("campaign");
+    let o = out.display().to_string();
+    let args = |tiers: &'static str| {
+        [
+            "synth-campaign",
+            "--profile",
+            "sim-panda",
+            "--per-tier",
+            "1",
+            "--tiers",
+            tiers,
+            "--no-render",
+            "--quiet",
+            "-o",
+        ]
+    };
+    let mut good = args("4,2").to_vec();
+    good.push(&o);
+    let res = run(&good);
+    assert_eq!(res.status.code(), Some(0), "{}", stderr(&res));
+    let files: Vec<String> = manifest(&out)[1..].iter().map(|r| r[0].clone()).collect();
+    assert_eq!(files, ["tier2/task_001.mcap", "tier4/task_001.mcap"]);
+    assert!(!out.join("tier1").exists() && !out.join("tier3").exists());
+    let bad_out = dir.path().join("bad").display().to_string();
+    let mut bad = args("1-5").to_vec();
+    bad.push(&bad_out);
+    let res = run(&bad);
+    assert_eq!(res.status.code(), Some(2));
+    assert!(
+        stderr(&res)
+            .contains("invalid value '1-5' for '--tiers <LIST>': \"5\" is not a tier (1 to 4)"),
+        "{}",
+        stderr(&res)
+    );
+    assert!(!dir.path().join("bad").exists());
+}
+
+#[test]
 fn a_missing_structures_folder_is_exit_2_naming_it() {
     let dir = tempfile::tempdir().unwrap();
     let missing = dir.path().join("nope");

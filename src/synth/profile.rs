@@ -91,6 +91,12 @@ impl MotionProfile {
     ///   takes 12 s to perceive and a 2-brick one 4 s; this is what makes the runtime grow faster
     ///   than the number of steps, as the reference's tier 3 (4–7 bricks) does against tier 1;
     /// - planning 1.5 s plus 0.2 s per brick, settle 0.3 s, hover 6 cm, 2 retries: as `real`.
+    ///
+    /// Over 30 campaigns of tiers 1–3 (seeds 0, 30, …, 870) the mean runtimes are 57.0, 87.9
+    /// and 178.7 s (ranges 54.6–59.8, 82.2–94.1, 174.6–185.6). The reference's tier 2
+    /// (167.98 s for 3 bricks, three times its 2-brick tier 1 and within 10 % of its 4–7-brick
+    /// tier 3) is out of reach of any time model that adds up per step: with no negative fixed
+    /// part, one more step than tier 1 adds at most half of tier 1's time.
     pub fn real_campaign() -> MotionProfile {
         MotionProfile {
             contact_speed_mps: 0.05,
@@ -151,6 +157,13 @@ impl CampaignProfile {
     /// - grasp slip 1 % (3–10 mm, below the 12 mm drop), missed grasp 2 % (one closure on
     ///   nothing, then a retry), incomplete insertion 1 % (2–3.5 mm, within the 4 mm test),
     ///   press topple 0.2 %, phantom detection 0.5 % (a glare grasped at, then a retry).
+    ///
+    /// Over 30 campaigns (seeds 0, 30, …, 870; the truth's final state scored by replay's
+    /// success) the trials succeeded average 8.9, 8.5 and 6.8 of 10 on tiers 1–3 (ranges 6–10,
+    /// 6–10, 4–9; within one trial of the reference in 26, 25 and 25 campaigns, on all three
+    /// tiers at once in 17), and the failed runs' faults are small-part tilt 25 %, off-centre
+    /// closure 25 %, inaccurate stack 23 %, high grasp point 21 %, the rest 6 %. The default
+    /// seed 0 gives 10, 8 and 7.
     pub fn real_ur5() -> CampaignProfile {
         CampaignProfile {
             name: "real-ur5",
