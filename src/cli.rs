@@ -45,9 +45,20 @@ pub enum Command {
     /// structure, the run's metrics and per-step failure labels with their evidence; writes
     /// runs, steps, phases, bricks and failures .parquet and prints the summary.
     Replay(ReplayArgs),
+    /// Replay many recordings (files, ROS 2 bag folders, folders searched recursively, globs)
+    /// into OUT/<table>/robot=R/tier=T/<run_id>.parquet with a manifest of every input;
+    /// resumable (runs already done are skipped), shardable (--shard I/N), parallel (--jobs).
+    Batch(BatchArgs),
     /// Simulate an assembly run (plan, motion, faults, RGB-D rendering) and record it as MCAP
     /// with the ground truth on /gt/*; prints a summary read back through our reader.
     Synth(SynthArgs),
+    /// The report of a batch OUT: the tier tables (Table 5.2 and 5.3 layouts), failure modes,
+    /// attempts, phase durations, failed runs' timelines and the failure gallery, as
+    /// report.md, a self-contained report.html, figures/*.png and tables.json.
+    Report(ReportArgs),
+    /// Check a batch's outcomes against an expectations file (per recording: success, labels,
+    /// metric bounds); exits 1 listing every recording that differs, 0 when all hold (for CI).
+    Check(CheckArgs),
     /// A whole campaign of simulated runs over the tier structures, with the profile's robot
     /// and fault rates, and a campaign.csv manifest.
     SynthCampaign(CampaignArgs),
@@ -456,6 +467,66 @@ pub struct ReplayArgs {
     /// Print the summary as JSON.
     #[arg(long)]
     pub json: bool,
+    #[command(flatten)]
+    pub catalog: CatalogOpt,
+    #[command(flatten)]
+    pub quiet: QuietOpt,
+}
+
+#[derive(clap::Args)]
+pub struct CheckArgs {
+    /// The batch's output folder (what `batch -o OUT` wrote).
+    #[arg(value_name = "OUT")]
+    pub batch: PathBuf,
+    /// The expectations file (YAML: runs: <recording>: success, labels, metrics bounds), e.g.
+    /// datasets/fixtures/expected.yaml.
+    #[arg(long, value_name = "FILE")]
+    pub expect: PathBuf,
+}
+
+#[derive(clap::Args)]
+pub struct ReportArgs {
+    /// The batch output folder (`duplo-batch batch ... -o OUT`).
+    pub batch: PathBuf,
+    /// Report folder (created if missing): report.md, report.html, figures/, tables.json.
+    #[arg(short, long, value_name = "DIR", default_value = "out/report")]
+    pub output: PathBuf,
+    /// A second batch to compare with: every table gets baseline and delta columns, every
+    /// figure the baseline beside it.
+    #[arg(long, value_name = "OUT2")]
+    pub baseline: Option<PathBuf>,
+    #[command(flatten)]
+    pub catalog: CatalogOpt,
+    #[command(flatten)]
+    pub quiet: QuietOpt,
+}
+
+#[derive(clap::Args)]
+pub struct BatchArgs {
+    /// Recordings, ROS 2 bag folders, folders (searched recursively for .mcap, .bag, .db3 and
+    /// bag folders) and globs (quote them: "logs/**/*.mcap").
+    #[arg(required = true, value_name = "INPUT")]
+    pub inputs: Vec<String>,
+    /// Output folder (created if missing): one Parquet part per run and table, and the manifest.
+    #[arg(short, long, value_name = "OUT")]
+    pub output: PathBuf,
+    /// Runs replayed at once (each run also uses every core for perception); memory grows with
+    /// it, about one run's peak per job.
+    #[arg(long, short = 'j', default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..=256))]
+    pub jobs: u64,
+    /// Take only shard I of N (1-based), a deterministic share of the inputs by run id, so N
+    /// machines can run one batch into one OUT.
+    #[arg(long, value_name = "I/N")]
+    pub shard: Option<String>,
+    /// One pipeline file for every input; default: the shipped one of each recording's robot.
+    #[arg(long, value_name = "FILE")]
+    pub pipeline: Option<PathBuf>,
+    /// Override one pipeline key, e.g. `--set replay.tilt_deg=3` (repeatable).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub sets: Vec<String>,
+    /// Also score each synth recording against its ground truth (the evaluation table).
+    #[arg(long)]
+    pub evaluate: bool,
     #[command(flatten)]
     pub catalog: CatalogOpt,
     #[command(flatten)]
