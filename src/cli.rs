@@ -510,8 +510,8 @@ pub struct BatchArgs {
     /// Output folder (created if missing): one Parquet part per run and table, and the manifest.
     #[arg(short, long, value_name = "OUT")]
     pub output: PathBuf,
-    /// Runs replayed at once (each run also uses every core for perception); memory grows with
-    /// it, about one run's peak per job.
+    /// Runs replayed at once (1 to 256; each run also uses every core for perception); memory
+    /// grows with it, about one run's peak per job.
     #[arg(long, short = 'j', default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..=256))]
     pub jobs: u64,
     /// Take only shard I of N (1-based), a deterministic share of the inputs by run id, so N
