@@ -22,8 +22,8 @@ use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
 
 use super::error::ReportError;
 
-/// The hive partition value of a missing robot or tier.
-pub const DEFAULT_PARTITION: &str = "__HIVE_DEFAULT_PARTITION__";
+/// The hive partition value of a missing robot or tier (the one `batch` writes).
+pub use crate::replay::tables::NO_PARTITION as DEFAULT_PARTITION;
 
 /// A part's hive partition, from its path.
 #[derive(Debug, Clone, Default, PartialEq, Eq, PartialOrd, Ord)]
