@@ -26,6 +26,7 @@
 
 pub mod batch;
 pub mod cli;
+pub mod dataset;
 pub mod error;
 pub mod ingest;
 pub mod model;
