@@ -49,6 +49,10 @@ pub enum Command {
     /// into OUT/<table>/robot=R/tier=T/<run_id>.parquet with a manifest of every input;
     /// resumable (runs already done are skipped), shardable (--shard I/N), parallel (--jobs).
     Batch(BatchArgs),
+    /// Training data from recordings (the same inputs and shards as batch): BOP (6D pose),
+    /// COCO (instance segmentation) or LeRobot v3.0 (episodes of state, action and images),
+    /// labelled from the simulator's truth or, on real recordings, by perception.
+    Dataset(DatasetArgs),
     /// Simulate an assembly run (plan, motion, faults, RGB-D rendering) and record it as MCAP
     /// with the ground truth on /gt/*; prints a summary read back through our reader.
     Synth(SynthArgs),
@@ -531,6 +535,86 @@ pub struct BatchArgs {
     pub catalog: CatalogOpt,
     #[command(flatten)]
     pub quiet: QuietOpt,
+}
+
+#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum DatasetFormatArg {
+    Bop,
+    Coco,
+    Lerobot,
+}
+
+#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum LabelsArg {
+    /// The simulator's truth (/gt/bricks, /gt/instances): exact; synth recordings only.
+    Truth,
+    /// Perception's fused tracks rendered from the brick models: estimates, each label with
+    /// its fit quality; any recording.
+    Perception,
+}
+
+#[derive(clap::Args)]
+pub struct DatasetArgs {
+    /// Recordings, ROS 2 bag folders, folders (searched recursively) and globs, as batch takes
+    /// them.
+    #[arg(required = true, value_name = "INPUT")]
+    pub inputs: Vec<String>,
+    /// Dataset format.
+    #[arg(long, value_enum)]
+    pub format: DatasetFormatArg,
+    /// Output folder (created if missing).
+    #[arg(short, long, value_name = "OUT")]
+    pub output: PathBuf,
+    /// Where labels come from.
+    #[arg(long, value_enum, default_value = "truth")]
+    pub labels: LabelsArg,
+    /// Take every N-th RGB-D frame (1 to 1000000).
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..=1_000_000))]
+    pub every: u64,
+    /// First colour-image stamp taken, integer nanoseconds since the Unix epoch (inclusive).
+    #[arg(long, value_name = "NS", allow_negative_numbers = true)]
+    pub start: Option<i64>,
+    /// Last colour-image stamp taken, integer nanoseconds since the Unix epoch (inclusive).
+    #[arg(long, value_name = "NS", allow_negative_numbers = true)]
+    pub end: Option<i64>,
+    /// Take only shard I of N (1-based), the same share of the inputs by run id as batch takes.
+    #[arg(long, value_name = "I/N")]
+    pub shard: Option<String>,
+    /// One pipeline file (topics, frames) for every input; default: the shipped one of each
+    /// recording's robot.
+    #[arg(long, value_name = "FILE")]
+    pub pipeline: Option<PathBuf>,
+    /// Override one pipeline key, e.g. `--set topics.color=/cam/image` (repeatable).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub sets: Vec<String>,
+    /// LeRobot: also store the depth image of each frame (observation.images.depth).
+    #[arg(long)]
+    pub depth: bool,
+    /// LeRobot: MP4 videos under videos/ instead of images in the data files (needs ffmpeg).
+    #[arg(long)]
+    pub video: bool,
+    /// LeRobot: frames per second of the episode's time line (0.1 to 1000; default: the
+    /// camera's rate).
+    #[arg(long, value_parser = parse_fps)]
+    pub fps: Option<f64>,
+    /// Frames decoded and labelled at once (1 to 1024): memory holds this many frames.
+    #[arg(long, default_value_t = 16, value_parser = clap::value_parser!(u64).range(1..=1024))]
+    pub batch: u64,
+    #[command(flatten)]
+    pub catalog: CatalogOpt,
+    #[command(flatten)]
+    pub quiet: QuietOpt,
+}
+
+fn parse_fps(text: &str) -> Result<f64, String> {
+    let v: f64 = text
+        .parse()
+        .map_err(|_| format!("{text:?} is not a number"))?;
+    if (0.1..=1000.0).contains(&v) {
+        Ok(v)
+    } else {
+        Err(format!("{v} is outside 0.1 to 1000"))
+    }
 }
 
 #[derive(clap::Args)]

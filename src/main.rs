@@ -8,8 +8,8 @@ use std::process::ExitCode;
 use anyhow::Context;
 use clap::Parser;
 use duplo_batch::cli::{
-    BatchArgs, CampaignArgs, CheckArgs, Cli, Command, ExportArgs, FamilyArg, Format, InspectArgs,
-    PerceiveArgs, PlanArgs, ReplayArgs, ReportArgs, StructuresArgs, SynthArgs,
+    BatchArgs, CampaignArgs, CheckArgs, Cli, Command, DatasetArgs, ExportArgs, FamilyArg, Format,
+    InspectArgs, PerceiveArgs, PlanArgs, ReplayArgs, ReportArgs, StructuresArgs, SynthArgs,
 };
 use duplo_batch::error::{EXIT_BAD_INPUT, InputError, exit_code, one_line, read_text};
 use duplo_batch::ingest::{self, OpenOptions, report::InspectReport};
@@ -79,6 +79,7 @@ fn run(cli: Cli) -> Result<ExitCode, Failure> {
         Command::Report(args) => cmd_report(&args),
         Command::Check(args) => cmd_check(&args),
         Command::Batch(args) => cmd_batch(&args),
+        Command::Dataset(args) => cmd_dataset(&args),
         Command::Plan(args) => cmd_plan(&args),
         Command::Structures(args) => cmd_structures(&args),
         Command::Synth(args) => cmd_synth(&args),
@@ -286,6 +287,50 @@ fn cmd_batch(args: &BatchArgs) -> Result<ExitCode, Failure> {
     let summary = run_batch(&args.inputs, &catalog, &options, &bar)?;
     say!("{}", summary.to_text(&options));
     Ok(if summary.errors.is_empty() {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::FAILURE
+    })
+}
+
+fn cmd_dataset(args: &DatasetArgs) -> Result<ExitCode, Failure> {
+    use duplo_batch::cli::{DatasetFormatArg, LabelsArg};
+    use duplo_batch::dataset::command::{DatasetFormat, DatasetJob, parse_shard, run_dataset};
+    use duplo_batch::dataset::source::SourceOptions;
+    use duplo_batch::dataset::{LabelSource, WriterOptions};
+    let job = DatasetJob {
+        inputs: args.inputs.clone(),
+        output: args.output.clone(),
+        format: match args.format {
+            DatasetFormatArg::Bop => DatasetFormat::Bop,
+            DatasetFormatArg::Coco => DatasetFormat::Coco,
+            DatasetFormatArg::Lerobot => DatasetFormat::LeRobot,
+        },
+        source: SourceOptions {
+            labels: match args.labels {
+                LabelsArg::Truth => LabelSource::Truth,
+                LabelsArg::Perception => LabelSource::Perception,
+            },
+            with_labels: true,
+            every: args.every,
+            start_ns: args.start,
+            end_ns: args.end,
+            batch: usize::try_from(args.batch).unwrap_or(16),
+        },
+        writer: WriterOptions {
+            shard: parse_shard(args.shard.as_deref())?,
+            depth: args.depth,
+            video: args.video,
+            fps: args.fps,
+        },
+        pipeline: args.pipeline.clone(),
+        sets: args.sets.clone(),
+    };
+    let catalog = read_catalog(args.catalog.catalog.as_deref())?;
+    let bar = Bar::new(args.quiet.quiet, "frames");
+    let outcome = run_dataset(&job, &catalog, &bar)?;
+    say!("{}", outcome.to_text(&job));
+    Ok(if outcome.failures().next().is_none() {
         ExitCode::SUCCESS
     } else {
         ExitCode::FAILURE

@@ -1,1 +1,44 @@
-//! Being written (see src/dataset/mod.rs).
+//! Placeholder until the bop helper's branch (ds-bop) merges: ON A MERGE CONFLICT IN THIS FILE,
+//! KEEP THE BRANCH'S VERSION (git checkout --theirs / --ours as appropriate).
+
+use std::path::Path;
+
+use super::{
+    DatasetError, DatasetWriter, LabeledFrame, RecordingInfo, WriteSummary, WriterOptions,
+};
+use crate::ingest::Recording;
+use crate::model::catalog::Catalog;
+
+/// Not written yet.
+pub struct BopWriter;
+
+impl BopWriter {
+    pub fn create(
+        _out: &Path,
+        _catalog: &Catalog,
+        _options: &WriterOptions,
+    ) -> Result<Self, DatasetError> {
+        Err(DatasetError::Options(
+            "--format bop is not built yet".into(),
+        ))
+    }
+}
+
+impl DatasetWriter for BopWriter {
+    fn begin(&mut self, _info: &RecordingInfo, _rec: &Recording) -> Result<(), DatasetError> {
+        Ok(())
+    }
+    fn frames(
+        &mut self,
+        _info: &RecordingInfo,
+        _frames: Vec<LabeledFrame>,
+    ) -> Result<(), DatasetError> {
+        Ok(())
+    }
+    fn end(&mut self, _info: &RecordingInfo) -> Result<(), DatasetError> {
+        Ok(())
+    }
+    fn finish(self: Box<Self>) -> Result<WriteSummary, DatasetError> {
+        Ok(WriteSummary::default())
+    }
+}
