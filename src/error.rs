@@ -95,6 +95,8 @@ fn is_bad_input(e: &(dyn Error + 'static)) -> bool {
             .is_some_and(crate::report::ReportError::is_bad_input)
         || e.downcast_ref::<crate::report::check::CheckError>()
             .is_some_and(crate::report::check::CheckError::is_bad_input)
+        || e.downcast_ref::<crate::dataset::DatasetError>()
+            .is_some_and(crate::dataset::DatasetError::is_bad_input)
 }
 
 fn is_infeasible(e: &(dyn Error + 'static)) -> bool {

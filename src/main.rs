@@ -56,6 +56,12 @@ impl<E: Into<anyhow::Error>> From<E> for Failure {
     }
 }
 
+/// mimalloc keeps freed pages for reuse: the system allocator maps and unmaps every buffer above
+/// its threshold (a recording's chunks and images are megabytes each), and the page faults of
+/// that cost as much as decompressing them (reports/benchmarks.md, dataset).
+#[global_allocator]
+static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     match run(cli) {

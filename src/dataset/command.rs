@@ -232,6 +232,9 @@ fn one_recording(
     }
     let (pipeline, _) =
         crate::perception::command::choose_pipeline(&rec, job.pipeline.as_deref(), &job.sets)?;
+    if source.with_labels {
+        super::source::check_labels(&rec, source.labels)?;
+    }
     writer.begin(&info, &rec)?;
     let result = for_each_batch(
         &rec,

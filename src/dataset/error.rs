@@ -77,6 +77,21 @@ pub enum DatasetError {
 }
 
 impl DatasetError {
+    /// Whether the input (a recording, an option, a pipeline) is at fault, not the machine.
+    pub fn is_bad_input(&self) -> bool {
+        match self {
+            DatasetError::Output(e) => e.is_bad_input(),
+            DatasetError::Io { .. }
+            | DatasetError::Encode { .. }
+            | DatasetError::Json { .. }
+            | DatasetError::Parquet { .. }
+            | DatasetError::Arrow { .. } => false,
+            DatasetError::Batch(crate::batch::BatchError::Shard { .. }) => true,
+            DatasetError::Batch(_) => false,
+            _ => true,
+        }
+    }
+
     pub fn io(
         path: impl Into<PathBuf>,
         what: &'static str,

@@ -31,7 +31,7 @@ use super::render::{
     Silhouette, instance_windows, nearest_model_depth, silhouette, valid_depth_pixels,
     visible_from_depth, visible_from_instances,
 };
-use crate::ingest::{ReadFilter, Recording};
+use crate::ingest::Recording;
 use crate::model::Catalog;
 use crate::model::camera::PinholeCamera;
 use crate::model::names::topics;
@@ -172,7 +172,8 @@ enum Labels {
 }
 
 /// Calls `sink` with the recording's selected frames, labelled, a batch at a time in frame
-/// order.
+/// order. The recording is read three times: TF (with `/gt/bricks`), the image headers (for
+/// pairing), and the images (with `/gt/instances`).
 pub fn for_each_batch(
     rec: &Recording,
     info: &RecordingInfo,
@@ -182,7 +183,9 @@ pub fn for_each_batch(
     progress: &dyn Progress,
     mut sink: impl FnMut(Vec<LabeledFrame>) -> Result<(), DatasetError>,
 ) -> Result<SourceSummary, DatasetError> {
-    let ctx = Context::new(rec, pipeline).map_err(|e| match e {
+    let truth_wanted = options.with_labels && options.labels == LabelSource::Truth;
+    let (tf, truth) = tf_and_truth(rec, pipeline, truth_wanted)?;
+    let ctx = Context::with_tf(rec, pipeline, tf).map_err(|e| match e {
         crate::perception::run::PerceptionError::NoFrames { path, color, depth } => {
             DatasetError::NoFrames { path, color, depth }
         }
@@ -190,21 +193,18 @@ pub fn for_each_batch(
     })?;
     let labels = match (options.with_labels, options.labels) {
         (false, _) => Labels::None,
-        (true, LabelSource::Truth) => Labels::Truth(truth_series(rec)?),
+        (true, LabelSource::Truth) => Labels::Truth(truth),
         (true, LabelSource::Perception) => Labels::Perception(perceived_tracks(
             &ctx, catalog, pipeline, options, progress,
         )?),
     };
-    let mut instances = match labels {
-        Labels::Truth(_) => Some(InstanceStream::new(rec)?),
-        _ => None,
-    };
     let pairs = ctx.rgbd.pairs();
-    let selected = pairs
+    let stamps: Vec<i64> = pairs
         .iter()
         .enumerate()
         .filter(|(i, p)| options.keeps(*i, p))
-        .count();
+        .map(|(_, p)| p.color.stamp_ns)
+        .collect();
     let mut summary = SourceSummary {
         pairs: pairs.len(),
         tracks: match &labels {
@@ -217,16 +217,7 @@ pub fn for_each_batch(
         },
         ..SourceSummary::default()
     };
-    if let Some(stream) = instances.as_mut() {
-        stream.want(
-            pairs
-                .iter()
-                .enumerate()
-                .filter(|(i, p)| options.keeps(*i, p))
-                .map(|(_, p)| p.color.stamp_ns),
-        );
-    }
-    progress.start(selected as u64, "frames");
+    progress.start(stamps.len() as u64, "frames");
     let labeler = Labeler {
         path: rec.path(),
         pipeline,
@@ -235,88 +226,185 @@ pub fn for_each_batch(
         catalog,
         labels: &labels,
     };
-    let mut batch: Vec<RawFrame> = Vec::with_capacity(options.batch.max(1));
-    let mut flush = |batch: &mut Vec<RawFrame>, summary: &mut SourceSummary| {
-        let results: Vec<Result<LabeledFrame, String>> =
-            batch.par_drain(..).map(|raw| labeler.label(raw)).collect();
-        let mut frames = Vec::with_capacity(results.len());
-        for r in results {
-            match r {
-                Ok(f) => {
-                    summary.frames += 1;
-                    summary.instances += f.instances.len() as u64;
-                    frames.push(f);
-                }
-                Err(reason) => {
-                    summary.skipped += 1;
-                    summary.first_skip.get_or_insert(reason);
-                }
-            }
-        }
-        progress.advance(frames.len() as u64);
-        if frames.is_empty() {
-            return Ok(());
-        }
-        sink(frames)
+    let collector =
+        matches!(labels, Labels::Truth(_)).then(|| InstanceCollector::new(rec, &stamps));
+    let state = std::cell::RefCell::new(Decoding {
+        waiting: std::collections::VecDeque::new(),
+        batch: Vec::with_capacity(options.batch.max(1)),
+        batch_size: options.batch.max(1),
+        collector,
+        summary: &mut summary,
+        labeler: &labeler,
+        progress,
+        sink: &mut sink,
+    });
+    let also: Vec<String> = match labels {
+        Labels::Truth(_) => vec![topics::GT_INSTANCES.to_string()],
+        _ => Vec::new(),
     };
-    ctx.rgbd.decode_pairs_where(
+    ctx.rgbd.decode_pairs_alongside(
         rec,
         |i, p| options.keeps(i, p),
+        &also,
+        |m| state.borrow_mut().instance_message(rec, m),
         |i, pair, pixels| -> Result<(), DatasetError> {
             let camera = ctx.rgbd.intrinsics(rec, &pair.color).map(|k| k.camera);
-            let truth_instances = match instances.as_mut() {
-                Some(stream) => {
-                    let limit = pair.color.log_time_ns.max(pair.depth.log_time_ns);
-                    stream.take(
-                        pair.color.stamp_ns,
-                        limit.saturating_add(INSTANCE_LOOKAHEAD_NS),
-                    )?
-                }
-                None => None,
-            };
-            batch.push(RawFrame {
+            let deadline = pair
+                .color
+                .log_time_ns
+                .max(pair.depth.log_time_ns)
+                .saturating_add(INSTANCE_LOOKAHEAD_NS);
+            let raw = RawFrame {
                 index: i as u64,
                 pair: pair.clone(),
                 pixels,
                 camera,
-                truth_instances,
-            });
-            if batch.len() >= options.batch.max(1) {
-                flush(&mut batch, &mut summary)?;
-            }
-            Ok(())
+                truth_instances: None,
+            };
+            let mut st = state.borrow_mut();
+            st.waiting.push_back((deadline, raw));
+            st.release(pair.color.log_time_ns.max(pair.depth.log_time_ns))
         },
     )?;
-    flush(&mut batch, &mut summary)?;
+    let mut st = state.into_inner();
+    st.release(i64::MAX)?;
+    st.flush()?;
     progress.finish();
     Ok(summary)
 }
 
-/// `/gt/bricks` by header stamp; the error when the recording has none.
-fn truth_series(rec: &Recording) -> Result<Vec<(i64, BrickStateArray)>, DatasetError> {
-    let mut truth: Vec<(i64, BrickStateArray)> =
-        crate::sync::typed_series::<BrickStateArray>(rec, topics::GT_BRICKS)?
-            .into_iter()
-            .map(|(_, m)| (m.header.stamp_nanos, m))
-            .collect();
-    if truth.is_empty()
-        || !rec
-            .channels()
-            .iter()
-            .any(|c| c.topic == topics::GT_INSTANCES)
-    {
-        let topic = if truth.is_empty() {
-            topics::GT_BRICKS
-        } else {
-            topics::GT_INSTANCES
-        };
+/// TF, and `/gt/bricks` by header stamp when `truth` is asked for, in one pass; the error when
+/// truth is asked for and the recording has none.
+fn tf_and_truth(
+    rec: &Recording,
+    pipeline: &Pipeline,
+    truth: bool,
+) -> Result<(crate::sync::TfBuffer, Vec<(i64, BrickStateArray)>), DatasetError> {
+    if !truth {
+        return Ok((
+            crate::sync::TfBuffer::from_recording(rec, pipeline.tf_options())?,
+            Vec::new(),
+        ));
+    }
+    check_labels(rec, LabelSource::Truth)?;
+    let mut series = crate::sync::Series::<BrickStateArray>::new(rec, topics::GT_BRICKS)?;
+    let tf = crate::sync::TfBuffer::from_recording_and(
+        rec,
+        pipeline.tf_options(),
+        &[topics::GT_BRICKS.to_string()],
+        |channel, log_time_ns, data| series.take(rec, channel, log_time_ns, data),
+    )?;
+    let mut truth: Vec<(i64, BrickStateArray)> = series
+        .finish()
+        .into_iter()
+        .map(|(_, m)| (m.header.stamp_nanos, m))
+        .collect();
+    if truth.is_empty() {
         return Err(DatasetError::NoTruth {
             path: rec.path().to_path_buf(),
-            topic: topic.to_string(),
+            topic: topics::GT_BRICKS.to_string(),
         });
     }
     truth.sort_by_key(|(t, _)| *t);
-    Ok(truth)
+    Ok((tf, truth))
+}
+
+/// The decoding pass's state: frames waiting for their instance image, the batch being
+/// filled, and where a full batch goes.
+struct Decoding<'a> {
+    /// Decoded frames in order, each with the log time after which its instance image is
+    /// given up on.
+    waiting: std::collections::VecDeque<(i64, RawFrame)>,
+    batch: Vec<RawFrame>,
+    batch_size: usize,
+    collector: Option<InstanceCollector>,
+    summary: &'a mut SourceSummary,
+    labeler: &'a Labeler<'a>,
+    progress: &'a dyn Progress,
+    sink: &'a mut dyn FnMut(Vec<LabeledFrame>) -> Result<(), DatasetError>,
+}
+
+impl Decoding<'_> {
+    fn instance_message(
+        &mut self,
+        rec: &Recording,
+        m: &crate::ingest::MessageRef<'_>,
+    ) -> Result<(), DatasetError> {
+        if let Some(c) = self.collector.as_mut() {
+            c.take(rec, m)?;
+        }
+        self.release(m.log_time_ns)
+    }
+
+    /// Moves the waiting frames whose instance image is here (or will not come: `now` is past
+    /// their deadline; without truth, all) into the batch, in order.
+    fn release(&mut self, now_ns: i64) -> Result<(), DatasetError> {
+        while let Some((deadline, raw)) = self.waiting.front() {
+            let stamp = raw.pair.color.stamp_ns;
+            let image = match self.collector.as_mut() {
+                None => None,
+                Some(c) => match c.pending.remove(&stamp) {
+                    Some(img) => Some(img),
+                    None if now_ns > *deadline => None,
+                    None => break,
+                },
+            };
+            let Some((_, mut raw)) = self.waiting.pop_front() else {
+                break;
+            };
+            raw.truth_instances = image;
+            self.batch.push(raw);
+            if self.batch.len() >= self.batch_size {
+                self.flush()?;
+            }
+        }
+        Ok(())
+    }
+
+    fn flush(&mut self) -> Result<(), DatasetError> {
+        let labeler = self.labeler;
+        let results: Vec<Result<LabeledFrame, String>> = self
+            .batch
+            .par_drain(..)
+            .map(|raw| labeler.label(raw))
+            .collect();
+        let mut frames = Vec::with_capacity(results.len());
+        for r in results {
+            match r {
+                Ok(f) => {
+                    self.summary.frames += 1;
+                    self.summary.instances += f.instances.len() as u64;
+                    frames.push(f);
+                }
+                Err(reason) => {
+                    self.summary.skipped += 1;
+                    self.summary.first_skip.get_or_insert(reason);
+                }
+            }
+        }
+        self.progress.advance(frames.len() as u64);
+        if frames.is_empty() {
+            return Ok(());
+        }
+        (self.sink)(frames)
+    }
+}
+
+/// The error [`for_each_batch`] would give for `labels` the recording cannot have (truth on a
+/// recording without `/gt/*`), found from its channels alone, before anything is written.
+pub fn check_labels(rec: &Recording, labels: LabelSource) -> Result<(), DatasetError> {
+    if labels == LabelSource::Perception {
+        return Ok(());
+    }
+    for topic in [topics::GT_BRICKS, topics::GT_INSTANCES] {
+        if !rec.channels().iter().any(|c| c.topic == topic) {
+            return Err(DatasetError::NoTruth {
+                path: rec.path().to_path_buf(),
+                topic: topic.to_string(),
+            });
+        }
+    }
+    Ok(())
 }
 
 /// One pass of perception with the tracker over the frames the dataset takes: every track's
@@ -626,75 +714,60 @@ fn into_depth_mm(depth: Pixels) -> Option<Gray16Image> {
     }
 }
 
-/// `/gt/instances` read alongside the image topics: images of the stamps wanted, decoded when
-/// reached, held until their frame takes them.
-struct InstanceStream<'r> {
-    rec: &'r Recording,
-    messages: crate::ingest::Messages<'r>,
+/// `/gt/instances` images of the stamps wanted, decoded as the decoding pass reaches them and
+/// held until their frame takes them (or is given up on).
+struct InstanceCollector {
+    formats: Vec<Option<crate::msg::WireFormat>>,
     wanted: std::collections::HashSet<i64>,
     pending: BTreeMap<i64, Gray16Image>,
-    last_log_ns: i64,
-    exhausted: bool,
 }
 
-impl<'r> InstanceStream<'r> {
-    fn new(rec: &'r Recording) -> Result<InstanceStream<'r>, DatasetError> {
-        let filter = ReadFilter {
-            topics: vec![topics::GT_INSTANCES.to_string()],
-            ..ReadFilter::all()
-        };
-        Ok(InstanceStream {
-            rec,
-            messages: rec.messages(&filter),
-            wanted: Default::default(),
+impl InstanceCollector {
+    fn new(rec: &Recording, stamps: &[i64]) -> InstanceCollector {
+        let formats = rec
+            .channels()
+            .iter()
+            .map(|ch| {
+                (ch.topic == topics::GT_INSTANCES)
+                    .then(|| crate::sync::error::wire_format(rec, ch).ok())
+                    .flatten()
+            })
+            .collect();
+        InstanceCollector {
+            formats,
+            wanted: stamps.iter().copied().collect(),
             pending: BTreeMap::new(),
-            last_log_ns: i64::MIN,
-            exhausted: false,
-        })
-    }
-
-    fn want(&mut self, stamps: impl Iterator<Item = i64>) {
-        self.wanted.extend(stamps);
-    }
-
-    /// The instance image of `stamp_ns`, reading on up to log time `until_ns`.
-    fn take(&mut self, stamp_ns: i64, until_ns: i64) -> Result<Option<Gray16Image>, DatasetError> {
-        while !self.pending.contains_key(&stamp_ns)
-            && !self.exhausted
-            && self.last_log_ns <= until_ns
-        {
-            let Some(m) = self.messages.next_ref() else {
-                self.exhausted = true;
-                break;
-            };
-            let m = m?;
-            self.last_log_ns = m.log_time_ns;
-            let ch = &self.rec.channels()[m.channel];
-            let format = crate::sync::error::wire_format(self.rec, ch)?;
-            let decode_err = |error| SyncError::Decode {
-                path: self.rec.path().to_path_buf(),
-                topic: ch.topic.clone(),
-                log_time_ns: m.log_time_ns,
-                error: Box::new(error),
-            };
-            let view = ImageView::decode(m.data, format).map_err(decode_err)?;
-            let stamp = view.header.stamp_nanos;
-            if !self.wanted.remove(&stamp) {
-                continue;
-            }
-            let pixels = raw_pixels_view(&view).map_err(|error| SyncError::Image {
-                path: self.rec.path().to_path_buf(),
-                topic: ch.topic.clone(),
-                log_time_ns: m.log_time_ns,
-                error: Box::new(error),
-            })?;
-            if let Pixels::Mono16(img) | Pixels::Depth16(img) = pixels {
-                self.pending.insert(stamp, img);
-            }
         }
-        // Older images than this frame's are of frames that were skipped: drop them.
-        let keep = self.pending.split_off(&stamp_ns);
-        self.pending = keep;
-        Ok(self.pending.remove(&stamp_ns))
+    }
+
+    fn take(
+        &mut self,
+        rec: &Recording,
+        m: &crate::ingest::MessageRef<'_>,
+    ) -> Result<(), DatasetError> {
+        let Some(Some(format)) = self.formats.get(m.channel) else {
+            return Ok(());
+        };
+        let topic = || rec.channels()[m.channel].topic.clone();
+        let view = ImageView::decode(m.data, *format).map_err(|error| SyncError::Decode {
+            path: rec.path().to_path_buf(),
+            topic: topic(),
+            log_time_ns: m.log_time_ns,
+            error: Box::new(error),
+        })?;
+        let stamp = view.header.stamp_nanos;
+        if !self.wanted.remove(&stamp) {
+            return Ok(());
+        }
+        let pixels = raw_pixels_view(&view).map_err(|error| SyncError::Image {
+            path: rec.path().to_path_buf(),
+            topic: topic(),
+            log_time_ns: m.log_time_ns,
+            error: Box::new(error),
+        })?;
+        if let Pixels::Mono16(img) | Pixels::Depth16(img) = pixels {
+            self.pending.insert(stamp, img);
+        }
+        Ok(())
     }
 }

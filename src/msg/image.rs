@@ -156,24 +156,24 @@ pub fn raw_pixels_view(img: &ImageView<'_>) -> Result<Pixels, ImageError> {
     };
     Ok(match img.encoding.as_str() {
         "rgb8" => Pixels::Rgb8(
-            RgbImage::from_raw(w, h, rows.flatten().copied().collect()).ok_or_else(bad_size)?,
+            RgbImage::from_raw(w, h, concat_rows(rows, img.data.len())).ok_or_else(bad_size)?,
         ),
         "bgr8" => Pixels::Rgb8(RgbImage::from_raw(w, h, swap_rb(rows, 3)).ok_or_else(bad_size)?),
         "rgba8" => Pixels::Rgba8(
-            RgbaImage::from_raw(w, h, rows.flatten().copied().collect()).ok_or_else(bad_size)?,
+            RgbaImage::from_raw(w, h, concat_rows(rows, img.data.len())).ok_or_else(bad_size)?,
         ),
         "bgra8" => Pixels::Rgba8(RgbaImage::from_raw(w, h, swap_rb(rows, 4)).ok_or_else(bad_size)?),
         "mono8" | "8UC1" => Pixels::Mono8(
-            GrayImage::from_raw(w, h, rows.flatten().copied().collect()).ok_or_else(bad_size)?,
+            GrayImage::from_raw(w, h, concat_rows(rows, img.data.len())).ok_or_else(bad_size)?,
         ),
         "mono16" => {
-            Pixels::Mono16(Gray16Image::from_raw(w, h, words16(rows, big)).ok_or_else(bad_size)?)
+            Pixels::Mono16(Gray16Image::from_raw(w, h, words16(rows, big, img.data.len())).ok_or_else(bad_size)?)
         }
         "16UC1" => {
-            Pixels::Depth16(Gray16Image::from_raw(w, h, words16(rows, big)).ok_or_else(bad_size)?)
+            Pixels::Depth16(Gray16Image::from_raw(w, h, words16(rows, big, img.data.len())).ok_or_else(bad_size)?)
         }
         "32FC1" => Pixels::Depth32F(
-            Gray32FImage::from_raw(w, h, floats32(rows, big)).ok_or_else(bad_size)?,
+            Gray32FImage::from_raw(w, h, floats32(rows, big, img.data.len())).ok_or_else(bad_size)?,
         ),
         other => {
             return Err(ImageError::UnsupportedEncoding {
@@ -194,30 +194,40 @@ fn swap_rb<'a>(rows: impl Iterator<Item = &'a [u8]>, channels: usize) -> Vec<u8>
     out
 }
 
-fn words16<'a>(rows: impl Iterator<Item = &'a [u8]>, big: bool) -> Vec<u16> {
-    rows.flat_map(|r| r.chunks_exact(2))
-        .map(|b| {
-            let b = [b[0], b[1]];
-            if big {
-                u16::from_be_bytes(b)
-            } else {
-                u16::from_le_bytes(b)
-            }
-        })
-        .collect()
+/// The rows' bytes one after another, a copy per row; `data_len` (the message's bytes, which
+/// bound the pixels) sizes the buffer, never a header's claim.
+fn concat_rows<'a>(rows: impl Iterator<Item = &'a [u8]>, data_len: usize) -> Vec<u8> {
+    let mut out = Vec::with_capacity(data_len);
+    for r in rows {
+        out.extend_from_slice(r);
+    }
+    out
 }
 
-fn floats32<'a>(rows: impl Iterator<Item = &'a [u8]>, big: bool) -> Vec<f32> {
-    rows.flat_map(|r| r.chunks_exact(4))
-        .map(|b| {
-            let b = [b[0], b[1], b[2], b[3]];
-            if big {
-                f32::from_be_bytes(b)
-            } else {
-                f32::from_le_bytes(b)
-            }
-        })
-        .collect()
+fn words16<'a>(rows: impl Iterator<Item = &'a [u8]>, big: bool, data_len: usize) -> Vec<u16> {
+    let mut out = Vec::with_capacity(data_len / 2);
+    for r in rows {
+        let words = r.chunks_exact(2).map(|b| [b[0], b[1]]);
+        if big {
+            out.extend(words.map(u16::from_be_bytes));
+        } else {
+            out.extend(words.map(u16::from_le_bytes));
+        }
+    }
+    out
+}
+
+fn floats32<'a>(rows: impl Iterator<Item = &'a [u8]>, big: bool, data_len: usize) -> Vec<f32> {
+    let mut out = Vec::with_capacity(data_len / 4);
+    for r in rows {
+        let words = r.chunks_exact(4).map(|b| [b[0], b[1], b[2], b[3]]);
+        if big {
+            out.extend(words.map(f32::from_be_bytes));
+        } else {
+            out.extend(words.map(f32::from_le_bytes));
+        }
+    }
+    out
 }
 
 /// Pixels of a `sensor_msgs/CompressedImage`.

@@ -501,8 +501,28 @@ impl RgbdIndex {
         &self,
         rec: &Recording,
         keep: impl Fn(usize, &RgbdPair) -> bool,
+        f: impl FnMut(usize, &RgbdPair, RgbdFrame) -> Result<(), E>,
+    ) -> Result<(), E> {
+        self.decode_pairs_alongside(rec, keep, &[], |_| Ok(()), f)
+    }
+
+    /// [`RgbdIndex::decode_pairs_where`], handing every message of the topics `also` to
+    /// `visit` in the same pass (one decompression of the recording for images and, say, a
+    /// per-frame label image), in log-time order with the pairs' messages.
+    pub fn decode_pairs_alongside<E: From<SyncError>>(
+        &self,
+        rec: &Recording,
+        keep: impl Fn(usize, &RgbdPair) -> bool,
+        also: &[String],
+        mut visit: impl FnMut(&MessageRef<'_>) -> Result<(), E>,
         mut f: impl FnMut(usize, &RgbdPair, RgbdFrame) -> Result<(), E>,
     ) -> Result<(), E> {
+        let image_topics = [&self.options.color_topic, &self.options.depth_topic];
+        let is_image: Vec<bool> = rec
+            .channels()
+            .iter()
+            .map(|c| image_topics.contains(&&c.topic))
+            .collect();
         let pairs = &self.pairing.pairs;
         let mut wanted: HashMap<(usize, i64, u32), (usize, bool)> =
             HashMap::with_capacity(2 * pairs.len());
@@ -512,16 +532,22 @@ impl RgbdIndex {
         }
         let mut waiting: HashMap<usize, (bool, Pixels)> = HashMap::new();
         let mut last_seen: HashMap<usize, (i64, u32)> = HashMap::new();
+        let mut topics = vec![
+            self.options.color_topic.clone(),
+            self.options.depth_topic.clone(),
+        ];
+        topics.extend(also.iter().cloned());
         let filter = ReadFilter {
-            topics: vec![
-                self.options.color_topic.clone(),
-                self.options.depth_topic.clone(),
-            ],
+            topics,
             ..ReadFilter::all()
         };
         let mut messages = rec.messages(&filter);
         while let Some(m) = messages.next_ref() {
             let m = m.map_err(SyncError::from)?;
+            if !is_image.get(m.channel).copied().unwrap_or(false) {
+                visit(&m)?;
+                continue;
+            }
             let rank = next_rank(&mut last_seen, m.channel, m.log_time_ns);
             let Some(&(i, is_color)) = wanted.get(&(m.channel, m.log_time_ns, rank)) else {
                 continue;
