@@ -66,9 +66,12 @@ pub const SUPERCATEGORY: &str = "duplo_brick";
 pub const FRAMES_PER_SCENE: u64 = 1_000_000;
 /// Annotation ids leave this many per image (instances per frame must stay below it).
 pub const INSTANCES_PER_IMAGE: u64 = 1_000;
-/// PNG settings of the colour frames (the fastest of those measured by benches/dataset_coco.rs).
+/// PNG settings of the colour frames, measured by benches/dataset_coco.rs on a synth 640x480
+/// frame (one core): fast deflate with the Paeth filter, 1.4k frames/s and 41 KB, against
+/// 0.9k/s and 38 KB with the adaptive filter and 1.6k/s but 62 KB with Up (the fastest); with
+/// camera-like noise all three are about 530 KB, Paeth 0.53k/s, Up 0.55k/s, adaptive 0.36k/s.
 pub const PNG_COMPRESSION: CompressionType = CompressionType::Fast;
-pub const PNG_FILTER: FilterType = FilterType::Adaptive;
+pub const PNG_FILTER: FilterType = FilterType::Paeth;
 
 /// The annotation file's name for `shard`: `instances.json` for the whole dataset,
 /// `instances.shard-I-of-N.json` for one shard of it.
