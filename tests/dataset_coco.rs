@@ -3,8 +3,8 @@
 //! the recording's own `/gt/instances` image (read in Python with `mcap` + `mcap_ros2`), with its
 //! `area` and `bbox`; every painted brick of a written frame has its annotation; every PNG is the
 //! recording's colour frame; COCOeval of the truth as detections gives AP 1.0 (segm and bbox).
-//! Two shards into one folder write one annotation file each, with disjoint ids that together
-//! are the unsharded dataset's.
+//! Shards into one folder write one annotation file each (an empty shard too), with disjoint ids
+//! that together are the unsharded dataset's.
 
 mod common;
 
@@ -12,6 +12,8 @@ use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
 
 use common::{peer_json, run, stderr};
+use duplo_batch::batch::Shard;
+use duplo_batch::output::run_id::run_id_of_files;
 use serde_json::Value;
 
 const PEERS: &str = "pycocotools, mcap, mcap_ros2, imageio, numpy";
@@ -116,25 +118,45 @@ fn coco_of_two_fixtures_decodes_to_the_recorded_truth_and_scores_ap_1() {
     assert_eq!(r["ap_bbox"].as_f64(), Some(1.0), "{r}");
 }
 
+/// The smallest shard count that gives the two fixtures to different shards (shards share
+/// inputs out by run id).
+fn splitting_shard_count() -> u64 {
+    let keys = fixtures().map(|f| run_id_of_files(&[Path::new(&f)]).unwrap());
+    let shard_of = |count: u64, key: &str| {
+        (1..=count)
+            .find(|&index| Shard { index, count }.takes(key))
+            .unwrap()
+    };
+    (2..=16)
+        .find(|&n| shard_of(n, &keys[0]) != shard_of(n, &keys[1]))
+        .expect("two run ids split among at most 16 shards")
+}
+
 #[test]
-fn two_shards_share_one_folder_and_together_are_the_dataset() {
+fn shards_share_one_folder_and_together_are_the_dataset() {
     let dir = tempfile::tempdir().unwrap();
     let whole = dir.path().join("whole");
     dataset(&whole, &[]);
     let sharded: PathBuf = dir.path().join("sharded");
-    dataset(&sharded, &["--shard", "1/2"]);
-    dataset(&sharded, &["--shard", "2/2"]);
+    let count = splitting_shard_count();
+    for i in 1..=count {
+        dataset(&sharded, &["--shard", &format!("{i}/{count}")]);
+    }
 
     let annotations = sharded.join("annotations");
     assert!(!annotations.join("instances.json").exists());
-    let parts =
-        [1, 2].map(|i| read_json(&annotations.join(format!("instances.shard-{i}-of-2.json"))));
+    let parts: Vec<Value> = (1..=count)
+        .map(|i| read_json(&annotations.join(format!("instances.shard-{i}-of-{count}.json"))))
+        .collect();
     let all = read_json(&whole.join("annotations/instances.json"));
     for list in ["images", "annotations"] {
-        let [a, b] = [&parts[0], &parts[1]].map(|p| ids(p, list));
-        assert!(!a.is_empty() && !b.is_empty(), "{list}: a shard wrote none");
-        assert!(a.is_disjoint(&b), "{list}: shards share ids");
-        let union: BTreeSet<u64> = a.union(&b).copied().collect();
+        let sets: Vec<BTreeSet<u64>> = parts.iter().map(|p| ids(p, list)).collect();
+        assert_eq!(sets.iter().filter(|s| !s.is_empty()).count(), 2, "{list}");
+        let mut union = BTreeSet::new();
+        for s in &sets {
+            assert!(union.is_disjoint(s), "{list}: shards share ids");
+            union.extend(s);
+        }
         assert_eq!(union, ids(&all, list), "{list}");
     }
     let png = |dir: &Path| -> BTreeSet<String> {
@@ -144,5 +166,5 @@ fn two_shards_share_one_folder_and_together_are_the_dataset() {
             .collect()
     };
     assert_eq!(png(&sharded), png(&whole));
-    assert_eq!(parts[0]["info"]["shard"], "1/2");
+    assert_eq!(parts[0]["info"]["shard"], format!("1/{count}"));
 }
