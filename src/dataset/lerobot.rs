@@ -84,7 +84,9 @@ use rayon::prelude::*;
 use serde::Serialize;
 use serde_json::{Value, json};
 
-use super::{DatasetError, DatasetWriter, LabeledFrame, RecordingInfo, WriteSummary, WriterOptions};
+use super::{
+    DatasetError, DatasetWriter, LabeledFrame, RecordingInfo, WriteSummary, WriterOptions,
+};
 use crate::ingest::Recording;
 use crate::model::catalog::Catalog;
 use crate::robot::RobotModel;
@@ -178,7 +180,12 @@ impl Serialize for Node {
 }
 
 fn obj(entries: Vec<(&str, Node)>) -> Node {
-    Node::Object(entries.into_iter().map(|(k, v)| (k.to_string(), v)).collect())
+    Node::Object(
+        entries
+            .into_iter()
+            .map(|(k, v)| (k.to_string(), v))
+            .collect(),
+    )
 }
 
 fn val(v: Value) -> Node {
@@ -299,7 +306,10 @@ pub fn info_json(
         ("data_files_size_in_mb", val(json!(DATA_FILES_SIZE_IN_MB))),
         ("video_files_size_in_mb", val(json!(VIDEO_FILES_SIZE_IN_MB))),
         ("fps", val(json!(fps))),
-        ("splits", obj(vec![("train", val(json!(format!("0:{episodes}"))))])),
+        (
+            "splits",
+            obj(vec![("train", val(json!(format!("0:{episodes}"))))]),
+        ),
         ("data_path", val(json!(DATA_PATH))),
         (
             "video_path",
@@ -315,9 +325,7 @@ pub fn info_json(
 
 /// The Hugging Face `datasets` features of the data files (the `huggingface` schema metadata).
 pub fn hf_features_json(layout: &Layout, depth: bool, video: bool) -> Value {
-    let list = |n: usize| {
-        json!({"feature": {"dtype": "float32", "_type": "Value"}, "length": n, "_type": "List"})
-    };
+    let list = |n: usize| json!({"feature": {"dtype": "float32", "_type": "Value"}, "length": n, "_type": "List"});
     let mut f = serde_json::Map::new();
     f.insert("observation.state".into(), list(layout.dims()));
     f.insert("action".into(), list(layout.dims()));
@@ -346,7 +354,10 @@ fn hf_metadata_text(layout: &Layout, depth: bool, video: bool) -> String {
         .iter()
         .map(|k| (k.to_string(), val(feats["info"]["features"][*k].clone())))
         .collect();
-    let node = obj(vec![("info", obj(vec![("features", Node::Object(entries))]))]);
+    let node = obj(vec![(
+        "info",
+        obj(vec![("features", Node::Object(entries))]),
+    )]);
     serde_json::to_string(&node).unwrap_or_default()
 }
 
@@ -675,7 +686,11 @@ impl LeRobotWriter {
             return self.take_frames(waiting);
         }
         let stamps: Vec<i64> = frames.iter().map(|f| f.stamp_ns).collect();
-        let picks = ep.ticker.as_mut().map(|t| t.push(&stamps)).unwrap_or_default();
+        let picks = ep
+            .ticker
+            .as_mut()
+            .map(|t| t.push(&stamps))
+            .unwrap_or_default();
         self.fill(&picks, &frames)?;
         if let (Some(ep), Some(last)) = (self.current.as_mut(), frames.into_iter().last()) {
             ep.previous = Some(last);
@@ -756,7 +771,8 @@ impl LeRobotWriter {
     /// Appends the colour frames to the video file (opened at the first).
     fn push_video(&mut self, chosen: &[(u64, &LabeledFrame)]) -> Result<(), DatasetError> {
         if self.color_video.is_none() {
-            let (Some(enc), Some(fps), Some((_, f))) = (self.encoder.as_ref(), self.fps, chosen.first())
+            let (Some(enc), Some(fps), Some((_, f))) =
+                (self.encoder.as_ref(), self.fps, chosen.first())
             else {
                 return Ok(());
             };
@@ -791,10 +807,13 @@ impl LeRobotWriter {
         let rows = std::mem::take(&mut ep.ready);
         let fps = ep.ticker.as_ref().map_or(1, |t| t.fps);
         for r in &rows {
-            ep.states.push(r.state.iter().map(|&v| f64::from(v)).collect());
-            ep.actions.push(r.action.iter().map(|&v| f64::from(v)).collect());
+            ep.states
+                .push(r.state.iter().map(|&v| f64::from(v)).collect());
+            ep.actions
+                .push(r.action.iter().map(|&v| f64::from(v)).collect());
         }
-        let (episode_index, task_index, from_index) = (ep.episode_index, ep.task_index, ep.from_index);
+        let (episode_index, task_index, from_index) =
+            (ep.episode_index, ep.task_index, ep.from_index);
         ep.length += rows.len() as u64;
         let dims = self.layout.as_ref().map_or(1, Layout::dims);
         let (depth, video) = (self.options.depth, self.options.video);
@@ -893,7 +912,7 @@ impl LeRobotWriter {
         let episodes_path = meta.join(format!("episodes/{}.parquet", FileIndex::default().stem()));
         write_episodes(&episodes_path, &self.episodes, self.options.video)?;
         files += 4;
-        files += u64::from(self.data_index.chunk * CHUNKS_SIZE + self.data_index.file + 1);
+        files += self.data_index.chunk * CHUNKS_SIZE + self.data_index.file + 1;
         if self.options.video {
             files += self.video_index.chunk * CHUNKS_SIZE + self.video_index.file + 1;
         }
@@ -916,9 +935,9 @@ impl LeRobotWriter {
 
 /// Fixes the dataset's image size at the first frame; another size later is the error.
 fn check_image_size(
-layout: &mut Option<Layout>,
-path: &Path,
-f: &LabeledFrame,
+    layout: &mut Option<Layout>,
+    path: &Path,
+    f: &LabeledFrame,
 ) -> Result<(), DatasetError> {
     let size = [f.color.width(), f.color.height()];
     let Some(layout) = layout.as_mut() else {
@@ -943,7 +962,7 @@ f: &LabeledFrame,
 
 /// `--fps` as LeRobot's whole number of frames per second.
 fn whole_fps(fps: f64) -> Result<u32, DatasetError> {
-    if fps.is_finite() && fps >= 1.0 && fps <= 1000.0 && fps.fract() == 0.0 {
+    if (1.0..=1000.0).contains(&fps) && fps.fract() == 0.0 {
         Ok(fps as u32)
     } else {
         Err(DatasetError::Options(format!(
@@ -961,12 +980,23 @@ fn action_towards(track: &JointTrack, next_state: &[f32], next_ns: i64) -> Vec<f
     a
 }
 
-fn fixed_list(values: Vec<f32>, dims: usize) -> Result<FixedSizeListArray, arrow::error::ArrowError> {
+fn fixed_list(
+    values: Vec<f32>,
+    dims: usize,
+) -> Result<FixedSizeListArray, arrow::error::ArrowError> {
     let field = Arc::new(Field::new("element", DataType::Float32, true));
-    FixedSizeListArray::try_new(field, dims as i32, Arc::new(Float32Array::from(values)), None)
+    FixedSizeListArray::try_new(
+        field,
+        dims as i32,
+        Arc::new(Float32Array::from(values)),
+        None,
+    )
 }
 
-fn image_column(pngs: Vec<Option<&[u8]>>, paths: Vec<String>) -> Result<StructArray, arrow::error::ArrowError> {
+fn image_column(
+    pngs: Vec<Option<&[u8]>>,
+    paths: Vec<String>,
+) -> Result<StructArray, arrow::error::ArrowError> {
     StructArray::try_new(
         image_struct_fields(),
         vec![
@@ -1029,7 +1059,8 @@ fn rows_batch(
 
 fn parquet_writer(path: &Path, schema: SchemaRef) -> Result<ArrowWriter<File>, DatasetError> {
     if let Some(dir) = path.parent() {
-        std::fs::create_dir_all(dir).map_err(|e| DatasetError::io(dir, "creating the folder", e))?;
+        std::fs::create_dir_all(dir)
+            .map_err(|e| DatasetError::io(dir, "creating the folder", e))?;
     }
     let file = File::create(path).map_err(|e| DatasetError::io(path, "creating the file", e))?;
     let kv: Vec<parquet::file::metadata::KeyValue> = schema
@@ -1055,10 +1086,15 @@ fn episode_meta(
     depth: bool,
 ) -> Result<EpisodeMeta, DatasetError> {
     let n = ep.length;
-    let scalar_rows = |f: &dyn Fn(u64) -> f64| -> Vec<Vec<f64>> { (0..n).map(|k| vec![f(k)]).collect() };
-    let none = || DatasetError::Options(format!("{}: no rows for the statistics", ep.path.display()));
+    let scalar_rows =
+        |f: &dyn Fn(u64) -> f64| -> Vec<Vec<f64>> { (0..n).map(|k| vec![f(k)]).collect() };
+    let none =
+        || DatasetError::Options(format!("{}: no rows for the statistics", ep.path.display()));
     let mut stats: Vec<(&'static str, Stats)> = vec![
-        ("observation.state", Stats::of_rows(&ep.states).ok_or_else(none)?),
+        (
+            "observation.state",
+            Stats::of_rows(&ep.states).ok_or_else(none)?,
+        ),
         ("action", Stats::of_rows(&ep.actions).ok_or_else(none)?),
         (COLOR_KEY, ep.color_hist.stats().ok_or_else(none)?),
     ];
@@ -1132,7 +1168,10 @@ fn dataset_stats(episodes: &[EpisodeMeta]) -> Node {
         .iter()
         .enumerate()
         .filter_map(|(i, (name, _))| {
-            let parts: Vec<&Stats> = episodes.iter().filter_map(|e| e.stats.get(i).map(|s| &s.1)).collect();
+            let parts: Vec<&Stats> = episodes
+                .iter()
+                .filter_map(|e| e.stats.get(i).map(|s| &s.1))
+                .collect();
             Stats::aggregate(&parts).map(|s| (name.to_string(), stats_node(name, &s)))
         })
         .collect();
@@ -1141,7 +1180,8 @@ fn dataset_stats(episodes: &[EpisodeMeta]) -> Node {
 
 fn write_json(path: &Path, node: &Node) -> Result<(), DatasetError> {
     if let Some(dir) = path.parent() {
-        std::fs::create_dir_all(dir).map_err(|e| DatasetError::io(dir, "creating the folder", e))?;
+        std::fs::create_dir_all(dir)
+            .map_err(|e| DatasetError::io(dir, "creating the folder", e))?;
     }
     let text = serde_json::to_string_pretty(node).map_err(|source| DatasetError::Json {
         path: path.to_path_buf(),
@@ -1221,7 +1261,9 @@ fn stat_column(feature: &str, values: Vec<&[f64]>) -> ArrayRef {
 /// `meta/episodes/chunk-000/file-000.parquet`.
 fn write_episodes(path: &Path, episodes: &[EpisodeMeta], video: bool) -> Result<(), DatasetError> {
     let ints = |f: &dyn Fn(&EpisodeMeta) -> u64| -> ArrayRef {
-        Arc::new(Int64Array::from_iter_values(episodes.iter().map(|e| f(e) as i64)))
+        Arc::new(Int64Array::from_iter_values(
+            episodes.iter().map(|e| f(e) as i64),
+        ))
     };
     let mut tasks = ListBuilder::new(StringBuilder::new());
     for e in episodes {
@@ -1235,7 +1277,10 @@ fn write_episodes(path: &Path, episodes: &[EpisodeMeta], video: bool) -> Result<
         ("data/chunk_index".into(), ints(&|e| e.data.chunk)),
         ("data/file_index".into(), ints(&|e| e.data.file)),
         ("dataset_from_index".into(), ints(&|e| e.from_index)),
-        ("dataset_to_index".into(), ints(&|e| e.from_index + e.length)),
+        (
+            "dataset_to_index".into(),
+            ints(&|e| e.from_index + e.length),
+        ),
     ];
     if video {
         let v = |e: &EpisodeMeta| e.video.unwrap_or_default();
@@ -1244,11 +1289,15 @@ fn write_episodes(path: &Path, episodes: &[EpisodeMeta], video: bool) -> Result<
         columns.push((format!("{p}/file_index"), ints(&|e| v(e).0.file)));
         columns.push((
             format!("{p}/from_timestamp"),
-            Arc::new(Float64Array::from_iter_values(episodes.iter().map(|e| v(e).1))),
+            Arc::new(Float64Array::from_iter_values(
+                episodes.iter().map(|e| v(e).1),
+            )),
         ));
         columns.push((
             format!("{p}/to_timestamp"),
-            Arc::new(Float64Array::from_iter_values(episodes.iter().map(|e| v(e).2))),
+            Arc::new(Float64Array::from_iter_values(
+                episodes.iter().map(|e| v(e).2),
+            )),
         ));
     }
     if let Some(first) = episodes.first() {
@@ -1257,10 +1306,22 @@ fn write_episodes(path: &Path, episodes: &[EpisodeMeta], video: bool) -> Result<
             let all: Vec<Stats> = episodes.iter().filter_map(of).collect();
             let prefix = format!("stats/{feature}");
             let pick = |f: fn(&Stats) -> &Vec<f64>| all.iter().map(|s| f(s).as_slice()).collect();
-            columns.push((format!("{prefix}/min"), stat_column(feature, pick(|s| &s.min))));
-            columns.push((format!("{prefix}/max"), stat_column(feature, pick(|s| &s.max))));
-            columns.push((format!("{prefix}/mean"), stat_column(feature, pick(|s| &s.mean))));
-            columns.push((format!("{prefix}/std"), stat_column(feature, pick(|s| &s.std))));
+            columns.push((
+                format!("{prefix}/min"),
+                stat_column(feature, pick(|s| &s.min)),
+            ));
+            columns.push((
+                format!("{prefix}/max"),
+                stat_column(feature, pick(|s| &s.max)),
+            ));
+            columns.push((
+                format!("{prefix}/mean"),
+                stat_column(feature, pick(|s| &s.mean)),
+            ));
+            columns.push((
+                format!("{prefix}/std"),
+                stat_column(feature, pick(|s| &s.std)),
+            ));
             let mut count = ListBuilder::new(Int64Builder::new());
             for s in &all {
                 count.values().append_value(s.count as i64);
@@ -1377,5 +1438,155 @@ impl Drop for LeRobotWriter {
             drop(self.data.take());
             let _ = std::fs::remove_dir_all(&self.staging);
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::robot::GripperModel;
+
+    fn layout() -> Layout {
+        Layout {
+            robot: RobotModel::Ur5,
+            joint_names: &crate::robot::ur5::UR5_JOINT_NAMES,
+            image_size: Some([320, 240]),
+        }
+    }
+
+    fn to_value(node: &Node) -> Value {
+        serde_json::to_value(node).expect("serializes")
+    }
+
+    #[test]
+    fn info_json_has_the_v3_keys_in_lerobots_order() {
+        let info = info_json(&layout(), 5, false, None, 2, 40, 1);
+        let Node::Object(entries) = &info else {
+            panic!("an object");
+        };
+        let keys: Vec<&str> = entries.iter().map(|(k, _)| k.as_str()).collect();
+        assert_eq!(
+            keys,
+            [
+                "codebase_version",
+                "robot_type",
+                "total_episodes",
+                "total_frames",
+                "total_tasks",
+                "chunks_size",
+                "data_files_size_in_mb",
+                "video_files_size_in_mb",
+                "fps",
+                "splits",
+                "data_path",
+                "video_path",
+                "features"
+            ]
+        );
+        let v = to_value(&info);
+        assert_eq!(v["codebase_version"], "v3.0");
+        assert_eq!(v["splits"]["train"], "0:2");
+        assert_eq!(v["video_path"], Value::Null);
+        assert_eq!(
+            v["features"]["observation.images.color"]["shape"],
+            json!([240, 320, 3])
+        );
+        assert_eq!(v["features"]["observation.state"]["shape"], json!([7]));
+        for k in ["frame_index", "episode_index", "index", "task_index"] {
+            assert_eq!(v["features"][k]["dtype"], "int64", "{k}");
+            assert_eq!(v["features"][k]["shape"], json!([1]), "{k}");
+        }
+        assert_eq!(v["features"]["timestamp"]["dtype"], "float32");
+    }
+
+    #[test]
+    fn video_features_carry_the_encoding_and_depth_stays_an_image() {
+        let video = VideoInfo {
+            codec: "h264",
+            fps: 15,
+            crf: 23,
+            preset: Some("veryfast"),
+        };
+        let v = to_value(&info_json(&layout(), 15, true, Some(&video), 1, 1, 1));
+        let color = &v["features"][COLOR_KEY];
+        assert_eq!(color["dtype"], "video");
+        assert_eq!(color["info"]["video.codec"], "h264");
+        assert_eq!(color["info"]["video.fps"], 15);
+        assert_eq!(color["info"]["video.pix_fmt"], "yuv420p");
+        assert_eq!(v["video_path"], VIDEO_PATH);
+        assert_eq!(v["features"][DEPTH_KEY]["dtype"], "image");
+        assert_eq!(v["features"][DEPTH_KEY]["info"]["is_depth_map"], true);
+        // The data files then hold no colour column.
+        assert_eq!(
+            data_columns(true, true),
+            [
+                "observation.state",
+                "action",
+                DEPTH_KEY,
+                "timestamp",
+                "frame_index",
+                "episode_index",
+                "index",
+                "task_index"
+            ]
+        );
+        let hf: Value =
+            serde_json::from_str(&hf_metadata_text(&layout(), true, true)).expect("json");
+        assert_eq!(hf["info"]["features"][DEPTH_KEY]["_type"], "Image");
+        assert!(hf["info"]["features"].get(COLOR_KEY).is_none());
+        assert_eq!(hf["info"]["features"]["action"]["length"], 7);
+    }
+
+    #[test]
+    fn action_is_the_next_arm_joints_and_the_gripper_command_then() {
+        let track = JointTrack {
+            robot: RobotModel::Ur5,
+            joint_names: &crate::robot::ur5::UR5_JOINT_NAMES,
+            gripper: GripperModel::Robotiq2F85,
+            samples: vec![
+                state::JointSample {
+                    t_ns: 0,
+                    q: vec![0.0; 6],
+                    width_m: 0.085,
+                    command: 0.0,
+                },
+                state::JointSample {
+                    t_ns: 100,
+                    q: vec![0.0; 6],
+                    width_m: 0.05,
+                    command: 1.0,
+                },
+            ],
+        };
+        let next = [1.0f32, 2.0, 3.0, 4.0, 5.0, 6.0, 0.05];
+        assert_eq!(
+            action_towards(&track, &next, 150),
+            [1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 1.0]
+        );
+        assert_eq!(action_towards(&track, &next, 50)[6], 0.0);
+    }
+
+    #[test]
+    fn files_roll_into_a_new_chunk_after_chunks_size() {
+        let last = FileIndex {
+            chunk: 0,
+            file: CHUNKS_SIZE - 1,
+        };
+        assert_eq!(last.next(), FileIndex { chunk: 1, file: 0 });
+        assert_eq!(FileIndex::default().next().stem(), "chunk-000/file-001");
+    }
+
+    #[test]
+    fn fps_must_be_a_whole_number() {
+        assert_eq!(whole_fps(30.0).ok(), Some(30));
+        for bad in [0.0, 7.5, -3.0, f64::NAN, 5000.0] {
+            assert!(whole_fps(bad).is_err(), "{bad}");
+        }
+    }
+
+    #[test]
+    fn image_stats_are_written_per_channel_as_c11() {
+        assert_eq!(stat_json(COLOR_KEY, &[0.1, 0.2]), json!([[[0.1]], [[0.2]]]));
+        assert_eq!(stat_json("action", &[0.1, 0.2]), json!([0.1, 0.2]));
     }
 }

@@ -91,7 +91,9 @@ impl JointTrack {
                     *log_ns
                 };
                 let q = joint_values_by_name(arm.name(), joint_names, &m.name, &m.position).ok()?;
-                let width_m = gripper.opening_from_joint_state(&m.name, &m.position).ok()?;
+                let width_m = gripper
+                    .opening_from_joint_state(&m.name, &m.position)
+                    .ok()?;
                 Some(JointSample {
                     t_ns,
                     q,
@@ -329,7 +331,11 @@ mod tests {
         set_gripper_commands(&mut s, 0.085);
         assert_eq!(s[1].command, 1.0);
         // A first opening means it was closed before.
-        let mut s = vec![sample(0, 0.02), sample(50_000_000, 0.02), sample(100_000_000, 0.05)];
+        let mut s = vec![
+            sample(0, 0.02),
+            sample(50_000_000, 0.02),
+            sample(100_000_000, 0.05),
+        ];
         set_gripper_commands(&mut s, 0.085);
         assert_eq!(
             s.iter().map(|x| x.command).collect::<Vec<_>>(),
@@ -363,7 +369,14 @@ mod tests {
         // 10 fps over frames 0.2 s apart: each frame fills two ticks, across batches.
         let mut t = Ticker::new(10);
         let a = t.push(&[0, 200_000_000]);
-        assert_eq!(a, [(0, Pick::Batch(0)), (1, Pick::Batch(0)), (2, Pick::Batch(1))]);
+        assert_eq!(
+            a,
+            [
+                (0, Pick::Batch(0)),
+                (1, Pick::Batch(0)),
+                (2, Pick::Batch(1))
+            ]
+        );
         let b = t.push(&[400_000_000]);
         assert_eq!(b, [(3, Pick::Previous), (4, Pick::Batch(0))]);
         assert!(t.finish().is_empty());
@@ -373,7 +386,11 @@ mod tests {
         let picks = t.push(&stamps);
         assert_eq!(
             picks,
-            [(0, Pick::Batch(0)), (1, Pick::Batch(5)), (2, Pick::Batch(10))]
+            [
+                (0, Pick::Batch(0)),
+                (1, Pick::Batch(5)),
+                (2, Pick::Batch(10))
+            ]
         );
     }
 

@@ -76,7 +76,13 @@ impl Stats {
                 .collect()
         };
         let mean: Vec<f64> = (0..dims)
-            .map(|d| parts.iter().map(|p| p.mean[d] * p.count as f64).sum::<f64>() / n)
+            .map(|d| {
+                parts
+                    .iter()
+                    .map(|p| p.mean[d] * p.count as f64)
+                    .sum::<f64>()
+                    / n
+            })
             .collect();
         let std = (0..dims)
             .map(|d| {
@@ -297,7 +303,11 @@ mod tests {
         assert_eq!(s.count, 101);
         // The histogram quantile of 0..=100 at q is about q·100 (within a bin).
         for (i, (q, _)) in QUANTILES.iter().enumerate() {
-            assert!((s.quantiles[i][0] - q * 101.0).abs() < 1.0, "{q}: {:?}", s.quantiles[i]);
+            assert!(
+                (s.quantiles[i][0] - q * 101.0).abs() < 1.0,
+                "{q}: {:?}",
+                s.quantiles[i]
+            );
             assert!((s.quantiles[i][1] - 2.0).abs() < 1e-9);
         }
     }
@@ -305,7 +315,10 @@ mod tests {
     #[test]
     fn one_frame_has_its_values_as_every_quantile_and_no_spread() {
         let s = Stats::of_rows(&[vec![3.0]]).expect("row");
-        assert_eq!((s.min[0], s.max[0], s.mean[0], s.std[0]), (3.0, 3.0, 3.0, 0.0));
+        assert_eq!(
+            (s.min[0], s.max[0], s.mean[0], s.std[0]),
+            (3.0, 3.0, 3.0, 0.0)
+        );
         assert!(s.quantiles.iter().all(|q| q[0] == 3.0));
         assert!(Stats::of_rows(&[]).is_none());
     }
@@ -325,8 +338,14 @@ mod tests {
         assert_eq!((agg.min[0], agg.max[0]), (sall.min[0], sall.max[0]));
         assert!((agg.mean[0] - sall.mean[0]).abs() < 1e-9);
         assert!((agg.std[0] - sall.std[0]).abs() < 1e-9);
-        assert_eq!(agg.quantiles[0][0], sa.quantiles[0][0].min(sb.quantiles[0][0]));
-        assert_eq!(agg.quantiles[4][0], sa.quantiles[4][0].max(sb.quantiles[4][0]));
+        assert_eq!(
+            agg.quantiles[0][0],
+            sa.quantiles[0][0].min(sb.quantiles[0][0])
+        );
+        assert_eq!(
+            agg.quantiles[4][0],
+            sa.quantiles[4][0].max(sb.quantiles[4][0])
+        );
     }
 
     #[test]

@@ -99,7 +99,7 @@ impl VideoFile {
         height: u32,
         fps: u32,
     ) -> Result<VideoFile, DatasetError> {
-        if width % 2 != 0 || height % 2 != 0 {
+        if !width.is_multiple_of(2) || !height.is_multiple_of(2) {
             return Err(DatasetError::Options(format!(
                 "--video: the frames are {width}x{height}; 4:2:0 video needs an even width and height (leave out --video to keep the images)"
             )));
