@@ -330,13 +330,19 @@ fn command_refuses_a_panda_among_ur5_recordings_naming_the_file() {
         ],
         None,
     );
-    assert!(!o.status.success(), "a mixed dataset is written");
-    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success(), "a refused recording is not a failure");
+    let err = format!(
+        "{}{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    );
     assert!(
         err.contains("tier2-panda-missed-grasp.mcap") && err.contains("one shape per feature"),
         "{err}"
     );
-    assert!(!out.join("meta").exists(), "nothing is left as a dataset");
+    // The first recording fixes the arm: the dataset holds the UR5 episode only.
+    let summary = check_with_peer(&out, &["--expect-episodes", "1"]);
+    assert_eq!(summary["episodes"], 1);
 }
 
 #[test]

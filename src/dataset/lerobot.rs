@@ -1345,6 +1345,10 @@ fn write_episodes(path: &Path, episodes: &[EpisodeMeta], video: bool) -> Result<
 
 impl DatasetWriter for LeRobotWriter {
     fn begin(&mut self, info: &RecordingInfo, rec: &Recording) -> Result<(), DatasetError> {
+        // A recording that was never ended keeps the frames it gave, as an episode.
+        if self.current.is_some() {
+            self.end_episode()?;
+        }
         let track = JointTrack::read(info, rec)?;
         match &self.layout {
             None => {
