@@ -1,5 +1,6 @@
 //! `--format lerobot`: the recordings as a LeRobot dataset, format v3.0 (what `lerobot`'s
-//! `LeRobotDataset` 0.4 and later read), one episode per recording.
+//! `LeRobotDataset` 0.4 and later read; scripts/bench-lerobot-loader loads one with it), one
+//! episode per recording.
 //!
 //! # Layout (under OUT, or OUT/shard-I-of-N with `--shard I/N`)
 //! - `meta/info.json`: `codebase_version` `v3.0`, `fps`, `features` (dtype, shape, names),
@@ -30,7 +31,8 @@
 //!   positions (`action[t] = observation.state[t + 1]`, arm joints; the last frame its own)
 //!   and the last value, `gripper_command`, is 1 when the gripper is closing or closed and 0
 //!   when opening or open at the next frame's tick, from the width's trend (the width against
-//!   the width 0.1 s before: 1 mm narrower is closing, 1 mm wider opening, else the command
+//!   the width 0.1 s before: 1 mm narrower is closing, 1 mm wider opening, so slower than
+//!   10 mm/s is no movement (a slow pre-shaping of the fingers is not a grasp), else the command
 //!   holds; before the first movement the state that movement leaves; see
 //!   [`state::set_gripper_commands`]);
 //! - `observation.images.color` (`image` in the data files, `video` with `--video`;

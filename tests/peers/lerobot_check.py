@@ -125,13 +125,27 @@ def vector_stats(values):
 
 
 def image_stats(frames, scale):
-    """frames: (n, h, w, c) raw values."""
-    px = frames.reshape(-1, frames.shape[-1]).astype(np.float64) / scale
-    s = {"min": px.min(0), "max": px.max(0), "mean": px.mean(0), "std": px.std(0),
-         "count": np.array([len(frames)])}
-    for q, name in QUANTILES:
-        s[name] = np.quantile(px, q, axis=0, method="inverted_cdf")
-    return {k: (v if k == "count" else v.reshape(-1, 1, 1)) for k, v in s.items()}
+    """frames: (n, h, w, c) raw integer values; per channel over every pixel, from bincounts
+    (exact, and without a float copy of every pixel)."""
+    n, c = len(frames), frames.shape[-1]
+    per = {k: [] for k in ["min", "max", "mean", "std"] + [name for _, name in QUANTILES]}
+    for ch in range(c):
+        counts = np.bincount(frames[..., ch].ravel().astype(np.int64))
+        values = np.arange(len(counts), dtype=np.float64) / scale
+        total = counts.sum()
+        nz = np.nonzero(counts)[0]
+        mean = (values * counts).sum() / total
+        per["min"].append(values[nz[0]])
+        per["max"].append(values[nz[-1]])
+        per["mean"].append(mean)
+        per["std"].append(np.sqrt(max(((values - mean) ** 2 * counts).sum() / total, 0.0)))
+        cum = np.cumsum(counts)
+        for q, name in QUANTILES:
+            # The inverted CDF: the smallest value whose cumulative count reaches q * total.
+            per[name].append(values[int(np.searchsorted(cum, q * total, side="left"))])
+    out = {k: np.array(v).reshape(-1, 1, 1) for k, v in per.items()}
+    out["count"] = np.array([n])
+    return out
 
 
 def compare_stats(got, want, what, quantile_tol):
