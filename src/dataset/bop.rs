@@ -59,10 +59,13 @@ pub const TRUTH_SPLIT: &str = "train";
 pub const PERCEPTION_SPLIT: &str = "train_perception";
 /// Depth PNG value × this = millimetres.
 pub const DEPTH_SCALE: f64 = 1.0;
-/// PNG settings, measured by `benches/dataset_write.rs`.
+/// PNG settings, measured by `benches/dataset_write.rs` (`dataset_write/png`, 640x480, one
+/// core): fdeflate's fast mode; colour `Up` (0.5 ms, 57 KB; adaptive 1.1 ms, 36 KB), depth `Up`
+/// (2.9 ms, 217 KB; adaptive 4.3 ms, 208 KB; none 1.5 ms, 583 KB), masks unfiltered (mostly
+/// zero rows: 80 µs, 2.6 KB; adaptive 160 µs).
 const PNG_COMPRESSION: CompressionType = CompressionType::Fast;
-const PNG_FILTER: FilterType = FilterType::Adaptive;
-/// Masks are mostly zero rows: filtering buys nothing there.
+const COLOR_FILTER: FilterType = FilterType::Up;
+const DEPTH_FILTER: FilterType = FilterType::Up;
 const MASK_FILTER: FilterType = FilterType::NoFilter;
 
 /// The split a recording's labels go to.
@@ -447,12 +450,12 @@ fn write_frame(dir: &Path, frame: &LabeledFrame) -> Result<FrameRecords, Dataset
             write_png(
                 &dir.join(format!("rgb/{im_id:06}.png")),
                 &frame.color,
-                PNG_FILTER,
+                COLOR_FILTER,
             )?;
             write_png(
                 &dir.join(format!("depth/{im_id:06}.png")),
                 &frame.depth_mm,
-                PNG_FILTER,
+                DEPTH_FILTER,
             )
         },
         || {
