@@ -151,11 +151,12 @@ impl DatasetWriter for BopWriter {
         let records = frames
             .par_iter()
             .map(|f| write_frame(&scene.staging, f))
-            .collect::<Result<Vec<_>, _>>()?;
+            .collect::<Result<Vec<_>, _>>()
+            .inspect_err(|_| scene.failed = true)?;
         for r in records {
-            self.summary.frames += 1;
-            self.summary.instances += r.gt.len() as u64;
-            self.summary.files += r.files;
+            scene.written.frames += 1;
+            scene.written.instances += r.gt.len() as u64;
+            scene.written.files += r.files;
             scene.camera.insert(r.im_id, r.camera);
             scene.gt.insert(r.im_id, r.gt);
             scene.gt_info.insert(r.im_id, r.gt_info);
@@ -164,10 +165,19 @@ impl DatasetWriter for BopWriter {
         Ok(())
     }
 
+    /// Moves the scene into place; a scene whose frames failed to write is dropped instead
+    /// (its staging removed; the error was the frames'). A recording whose source failed
+    /// keeps the frames it gave, a valid scene of fewer images.
     fn end(&mut self, info: &RecordingInfo) -> Result<(), DatasetError> {
         let scene = self.scene.take().ok_or_else(|| not_begun(info))?;
-        self.summary.files += scene.commit()?;
+        if scene.failed {
+            return Ok(());
+        }
+        let written = scene.commit()?;
         self.summary.recordings += 1;
+        self.summary.frames += written.frames;
+        self.summary.instances += written.instances;
+        self.summary.files += written.files;
         Ok(())
     }
 
@@ -203,6 +213,10 @@ struct Scene {
     gt: BTreeMap<u64, Vec<GtPose>>,
     gt_info: BTreeMap<u64, Vec<GtInfo>>,
     quality: BTreeMap<u64, Vec<GtQuality>>,
+    /// Frames, instances and files in the staging folder.
+    written: WriteSummary,
+    /// A batch of frames failed to write.
+    failed: bool,
     committed: bool,
 }
 
@@ -233,13 +247,15 @@ impl Scene {
             gt: BTreeMap::new(),
             gt_info: BTreeMap::new(),
             quality: BTreeMap::new(),
+            written: WriteSummary::default(),
+            failed: false,
             committed: false,
         })
     }
 
     /// Writes the scene's JSON files and moves the scene into place (replacing an older one);
-    /// returns the files written.
-    fn commit(mut self) -> Result<u64, DatasetError> {
+    /// returns what the scene holds.
+    fn commit(mut self) -> Result<WriteSummary, DatasetError> {
         self.write_json("scene_camera.json", &self.camera)?;
         self.write_json("scene_gt.json", &self.gt)?;
         self.write_json("scene_gt_info.json", &self.gt_info)?;
@@ -262,7 +278,8 @@ impl Scene {
             std::fs::remove_dir_all(&old)
                 .map_err(|e| DatasetError::io(&old, "cannot remove the older scene", e))?;
         }
-        Ok(4)
+        self.written.files += 4;
+        Ok(std::mem::take(&mut self.written))
     }
 
     fn write_json<T: Serialize>(
@@ -1221,6 +1238,35 @@ mod tests {
         drop(w);
         assert!(!out.join(".staging/bop-train-000001").exists());
         assert!(!out.join("train").exists());
+    }
+
+    #[test]
+    fn a_recording_whose_frames_failed_to_write_leaves_no_scene() {
+        let dir = tempfile::tempdir().expect("tempdir");
+        let out = dir.path();
+        let mut w = BopWriter::create(out, catalog(), &WriterOptions::default()).expect("creates");
+        let i = info(0, LabelSource::Truth);
+        w.begin(&i, &recording()).expect("begins");
+        w.frames(&i, vec![frame(0, vec![instance(1, "brick_2x2")])])
+            .expect("writes");
+        // The scene's mask folder taken away: the next frame's masks cannot be written.
+        let masks = out.join(".staging/bop-train-000001/mask");
+        std::fs::remove_dir_all(&masks).expect("removes");
+        let err = w
+            .frames(&i, vec![frame(10, vec![instance(1, "brick_2x2")])])
+            .expect_err("no mask folder");
+        assert!(
+            err.to_string().starts_with(&format!(
+                "{}: cannot write: ",
+                masks.join("000010_000000.png").display()
+            )),
+            "{err}"
+        );
+        w.end(&i).expect("ends without a scene");
+        assert!(!out.join(".staging/bop-train-000001").exists());
+        assert!(!out.join("train/000001").exists());
+        let summary = Box::new(w).finish().expect("finishes");
+        assert_eq!((summary.recordings, summary.frames), (0, 0));
     }
 
     #[test]
