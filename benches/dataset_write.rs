@@ -101,7 +101,7 @@ fn labeled_frame() -> LabeledFrame {
         recording: 0,
         frame_index: 0,
         stamp_ns: 0,
-        camera: cam.intrinsics.clone(),
+        camera: cam.intrinsics,
         base_from_camera: cam.base_from_optical,
         color: RgbImage::from_raw(f.width, f.height, f.rgb).expect("rgb8"),
         depth_mm: Gray16Image::from_raw(f.width, f.height, f.depth_mm).expect("mono16"),

@@ -101,6 +101,40 @@ fn projected_box(
     ])
 }
 
+/// BOP's `bbox_obj` (x, y, w, h, unclipped): the box of the silhouette's pixels, on a side where
+/// the image cuts the silhouette the last pixel centre (at integer coordinates, as the
+/// rasteriser samples them) within the projection of the mesh's vertices (at most a pixel
+/// beyond what a larger image would show). The bounding-box corners would overshoot it by
+/// the studs' inset, 4 px at 320x240. `None` for an empty mask.
+fn silhouette_box(mask: &Mask, triangles: &[Triangle], camera: &PinholeCamera) -> Option<[i32; 4]> {
+    let [mx, my, mw, mh] = mask.bbox()?.map(|v| v as i32);
+    let (mut x0, mut y0, mut x1, mut y1) = (mx, my, mx + mw - 1, my + mh - 1);
+    let mut lo = [f64::INFINITY; 2];
+    let mut hi = [f64::NEG_INFINITY; 2];
+    for p in triangles.iter().flat_map(|t| &t.p) {
+        let (x, y, z) = (f64::from(p.x), f64::from(p.y), f64::from(p.z));
+        let u = camera.fx * x / z + camera.cx;
+        let v = camera.fy * y / z + camera.cy;
+        lo = [lo[0].min(u), lo[1].min(v)];
+        hi = [hi[0].max(u), hi[1].max(v)];
+    }
+    let clamp = |x: f64| x.clamp(-1e6, 1e6) as i32;
+    let (w, h) = (camera.width as i32, camera.height as i32);
+    if x0 == 0 {
+        x0 = x0.min(clamp(lo[0].ceil()));
+    }
+    if y0 == 0 {
+        y0 = y0.min(clamp(lo[1].ceil()));
+    }
+    if x1 == w - 1 {
+        x1 = x1.max(clamp(hi[0].floor()));
+    }
+    if y1 == h - 1 {
+        y1 = y1.max(clamp(hi[1].floor()));
+    }
+    Some([x0, y0, x1 - x0 + 1, y1 - y0 + 1])
+}
+
 /// The silhouette of `object` at `camera_from_model` in `camera`'s image; `None` when it
 /// covers no pixel of the image or lies (partly) behind the camera.
 pub fn silhouette(
@@ -130,15 +164,13 @@ pub fn silhouette(
         light: Vector3::new(0.0, 0.0, -1.0),
         specular: false,
     };
-    draw_triangles(&mut fb, &model_triangles(object, camera_from_model), &view);
+    let triangles = model_triangles(object, camera_from_model);
+    draw_triangles(&mut fb, &triangles, &view);
     let mut mask = Mask::blank([camera.width, camera.height], window)?;
     for (bit, id) in mask.bits.iter_mut().zip(&fb.instance) {
         *bit = u8::from(*id != 0);
     }
-    let bbox_obj = mask
-        .bbox()
-        .map(|_| [x0, y0, x1 - x0 + 1, y1 - y0 + 1])
-        .unwrap_or([x0, y0, 0, 0]);
+    let bbox_obj = silhouette_box(&mask, &triangles, camera).unwrap_or([x0, y0, 0, 0]);
     if mask.area() == 0 {
         return None;
     }
@@ -382,6 +414,16 @@ mod tests {
         assert!(silhouette(&brick_2x2(), &from_above(2.0), &camera()).is_none());
         let behind = Isometry3::translation(0.0, 0.0, -0.5);
         assert!(silhouette(&brick_2x2(), &behind, &camera()).is_none());
+    }
+
+    #[test]
+    fn bbox_obj_is_the_silhouettes_own_box_where_it_is_not_clipped() {
+        let turned = from_above(0.01) * Isometry3::rotation(Vector3::new(0.3, -0.2, 0.7));
+        for pose in [from_above(0.0), turned] {
+            let s = silhouette(&brick_2x2(), &pose, &camera()).unwrap();
+            let m = s.mask.bbox().unwrap().map(|v| v as i32);
+            assert_eq!(s.bbox_obj, m, "{pose:?}");
+        }
     }
 
     #[test]
