@@ -43,6 +43,7 @@ use rayon::prelude::*;
 use serde::Serialize;
 
 use super::frame::{DatasetObject, objects};
+use super::render::model_triangles;
 use super::{
     DatasetError, DatasetWriter, Instance, LabelSource, LabeledFrame, RecordingInfo, WriteSummary,
     WriterOptions,
@@ -50,8 +51,7 @@ use super::{
 use crate::ingest::Recording;
 use crate::model::camera::PinholeCamera;
 use crate::model::catalog::Catalog;
-use crate::synth::render::mesh::{MeshSink, NO_INSTANCE, Triangle};
-use crate::synth::scene::{BrickView, duplo_brick};
+use crate::synth::render::mesh::Triangle;
 
 /// The split of truth labels.
 pub const TRUTH_SPLIT: &str = "train";
@@ -96,7 +96,7 @@ impl BopWriter {
             .map_err(|e| DatasetError::io(&models, "cannot create the folder", e))?;
         let mut infos = BTreeMap::new();
         for object in objects(catalog) {
-            let model = brick_model(&object, catalog.stud_pitch_m);
+            let model = brick_model(&object);
             let path = models.join(format!("obj_{:06}.ply", object.obj_id));
             write_shared(&path, &ply_bytes(&model, &object.type_name))?;
             infos.insert(object.obj_id, model_info(&model, object.z_symmetry));
@@ -572,21 +572,10 @@ pub struct Model {
     pub faces: Vec<[u32; 3]>,
 }
 
-/// The brick of `object` as synth renders it (body box and studs), in its body frame.
-pub fn brick_model(object: &DatasetObject, stud_pitch_m: f64) -> Model {
-    let view = BrickView {
-        stud_pitch_m,
-        height_m: object.size_m[2],
-        ..duplo_brick(object.studs, [255, 255, 255], Isometry3::identity())
-    };
-    let mut triangles = Vec::new();
-    MeshSink {
-        out: &mut triangles,
-        optical_from_base: Isometry3::identity(),
-        instance: NO_INSTANCE,
-    }
-    .push_brick(&view);
-    model_of(&triangles)
+/// The brick of `object` as synth renders it (body box and studs), in its body frame: the
+/// triangles the masks are drawn from ([`super::render::model_triangles`]).
+pub fn brick_model(object: &DatasetObject) -> Model {
+    model_of(&model_triangles(object, &Isometry3::identity()))
 }
 
 /// Metres to millimetres, on a 0.1 µm grid (what f32 metres carry anyway): 16 mm, not
@@ -772,7 +761,7 @@ mod tests {
     }
 
     fn model(name: &str) -> Model {
-        brick_model(&object(name), catalog().stud_pitch_m)
+        brick_model(&object(name))
     }
 
     /// Takes `n` bytes off the front of `body`.
@@ -833,7 +822,7 @@ mod tests {
     #[test]
     fn ply_bytes_parse_back_to_the_model() {
         for o in objects(catalog()) {
-            let m = brick_model(&o, catalog().stud_pitch_m);
+            let m = brick_model(&o);
             let back = parse_ply(&ply_bytes(&m, &o.type_name)).expect("whole PLY");
             assert_eq!(back, m, "{}", o.type_name);
             assert!(
@@ -863,7 +852,7 @@ mod tests {
     #[test]
     fn faces_turn_counter_clockwise_about_their_vertex_normals() {
         for o in objects(catalog()) {
-            let m = brick_model(&o, catalog().stud_pitch_m);
+            let m = brick_model(&o);
             let p = |i: u32| Vector3::from(m.vertices[i as usize].position_mm.map(f64::from));
             for f in &m.faces {
                 let turn = (p(f[1]) - p(f[0])).cross(&(p(f[2]) - p(f[0])));
@@ -886,7 +875,7 @@ mod tests {
     #[test]
     fn diameter_is_the_largest_vertex_distance() {
         for o in objects(catalog()) {
-            let m = brick_model(&o, catalog().stud_pitch_m);
+            let m = brick_model(&o);
             let points: Vec<Vector3<f64>> = m
                 .vertices
                 .iter()
@@ -903,7 +892,7 @@ mod tests {
     #[test]
     fn symmetries_are_rotations_mapping_the_model_onto_itself() {
         for o in objects(catalog()) {
-            let m = brick_model(&o, catalog().stud_pitch_m);
+            let m = brick_model(&o);
             let syms = model_info(&m, o.z_symmetry).symmetries_discrete;
             assert_eq!(syms.len(), o.z_symmetry as usize - 1, "{}", o.type_name);
             let vertex = |v: &ModelVertex| {
