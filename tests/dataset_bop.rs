@@ -2,7 +2,7 @@
 //! binary, the layout checked here, then read back by the BOP toolkit's own reader
 //! (`tests/peers/bop_check.py`, `bop_toolkit_lib.inout`), which checks every annotation against
 //! its images and the model at its pose and prints what it measured; the numbers are asserted
-//! here. Without the peer (numpy, imageio, pypng under `DUPLO_PYTHON`) it fails, it does not
+//! here. Without the peer (numpy, scipy, imageio, pypng under `DUPLO_PYTHON`) it fails, it does not
 //! skip.
 
 mod common;
@@ -122,7 +122,7 @@ fn two_recordings_become_two_scenes_of_bops_layout() {
 #[test]
 fn the_bop_toolkit_reads_it_back_and_every_mask_fits_its_pose() {
     let report: Value = peer_json(
-        "numpy, imageio, png",
+        "numpy, scipy, imageio, png",
         "peers/bop_check.py",
         &[dataset().as_os_str()],
     );
