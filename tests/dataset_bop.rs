@@ -2,8 +2,8 @@
 //! binary, the layout checked here, then read back by the BOP toolkit's own reader
 //! (`tests/peers/bop_check.py`, `bop_toolkit_lib.inout`), which checks every annotation against
 //! its images and the model at its pose and prints what it measured; the numbers are asserted
-//! here. Without the peer (numpy, scipy, imageio, pypng under `DUPLO_PYTHON`) it fails, it does not
-//! skip.
+//! here. Without the peer (numpy, scipy, imageio, pypng under `DUPLO_PYTHON`) it fails, it
+//! does not skip.
 
 mod common;
 use common::{peer_json, run, stderr};
