@@ -60,9 +60,9 @@ pub const PERCEPTION_SPLIT: &str = "train_perception";
 /// Depth PNG value × this = millimetres.
 pub const DEPTH_SCALE: f64 = 1.0;
 /// PNG settings, measured by `benches/dataset_write.rs` (`dataset_write/png`, 640x480, one
-/// core): fdeflate's fast mode; colour `Up` (0.5 ms, 57 KB; adaptive 1.1 ms, 36 KB), depth `Up`
-/// (2.9 ms, 217 KB; adaptive 4.3 ms, 208 KB; none 1.5 ms, 583 KB), masks unfiltered (mostly
-/// zero rows: 80 µs, 2.6 KB; adaptive 160 µs).
+/// core, load 2): fdeflate's fast mode; colour `Up` (0.25 ms, 57 KB; adaptive 0.70 ms, 36 KB),
+/// depth `Up` (1.5 ms, 217 KB; adaptive 1.7 ms, 208 KB; none 0.7 ms, 583 KB), masks unfiltered
+/// (mostly zero rows: 61 µs, 2.6 KB, the smallest; the filters 45–125 µs, 2.8–2.9 KB).
 const PNG_COMPRESSION: CompressionType = CompressionType::Fast;
 const COLOR_FILTER: FilterType = FilterType::Up;
 const DEPTH_FILTER: FilterType = FilterType::Up;
