@@ -166,14 +166,15 @@ pub fn raw_pixels_view(img: &ImageView<'_>) -> Result<Pixels, ImageError> {
         "mono8" | "8UC1" => Pixels::Mono8(
             GrayImage::from_raw(w, h, concat_rows(rows, img.data.len())).ok_or_else(bad_size)?,
         ),
-        "mono16" => {
-            Pixels::Mono16(Gray16Image::from_raw(w, h, words16(rows, big, img.data.len())).ok_or_else(bad_size)?)
-        }
-        "16UC1" => {
-            Pixels::Depth16(Gray16Image::from_raw(w, h, words16(rows, big, img.data.len())).ok_or_else(bad_size)?)
-        }
+        "mono16" => Pixels::Mono16(
+            Gray16Image::from_raw(w, h, words16(rows, big, img.data.len())).ok_or_else(bad_size)?,
+        ),
+        "16UC1" => Pixels::Depth16(
+            Gray16Image::from_raw(w, h, words16(rows, big, img.data.len())).ok_or_else(bad_size)?,
+        ),
         "32FC1" => Pixels::Depth32F(
-            Gray32FImage::from_raw(w, h, floats32(rows, big, img.data.len())).ok_or_else(bad_size)?,
+            Gray32FImage::from_raw(w, h, floats32(rows, big, img.data.len()))
+                .ok_or_else(bad_size)?,
         ),
         other => {
             return Err(ImageError::UnsupportedEncoding {
