@@ -33,10 +33,9 @@
 //!   every shard writes (models, `camera.json`) go through a temporary name of this process.
 
 use std::collections::{BTreeMap, HashMap};
-use std::io::Cursor;
 use std::path::{Path, PathBuf};
 
-use image::codecs::png::{CompressionType, FilterType, PngEncoder};
+use image::codecs::png::FilterType;
 use image::{ImageBuffer, PixelWithColorType};
 use nalgebra::{Isometry3, Matrix3, Vector3};
 use rayon::prelude::*;
@@ -63,7 +62,6 @@ pub const DEPTH_SCALE: f64 = 1.0;
 /// core, load 2): fdeflate's fast mode; colour `Up` (0.25 ms, 57 KB; adaptive 0.70 ms, 36 KB),
 /// depth `Up` (1.5 ms, 217 KB; adaptive 1.7 ms, 208 KB; none 0.7 ms, 583 KB), masks unfiltered
 /// (mostly zero rows: 61 µs, 2.6 KB, the smallest; the filters 45–125 µs, 2.8–2.9 KB).
-const PNG_COMPRESSION: CompressionType = CompressionType::Fast;
 const COLOR_FILTER: FilterType = FilterType::Up;
 const DEPTH_FILTER: FilterType = FilterType::Up;
 const MASK_FILTER: FilterType = FilterType::NoFilter;
@@ -517,28 +515,11 @@ where
     P: PixelWithColorType,
     [P::Subpixel]: image::EncodableLayout,
 {
-    let bytes = encode_png(image, filter).map_err(|source| DatasetError::Encode {
+    let bytes = super::png::encode(image, filter).map_err(|source| DatasetError::Encode {
         path: path.to_path_buf(),
         source,
     })?;
     std::fs::write(path, bytes).map_err(|e| DatasetError::io(path, "cannot write", e))
-}
-
-fn encode_png<P>(
-    image: &ImageBuffer<P, Vec<P::Subpixel>>,
-    filter: FilterType,
-) -> Result<Vec<u8>, image::ImageError>
-where
-    P: PixelWithColorType,
-    [P::Subpixel]: image::EncodableLayout,
-{
-    let mut out = Cursor::new(Vec::with_capacity(image.as_raw().len() / 2));
-    image.write_with_encoder(PngEncoder::new_with_quality(
-        &mut out,
-        PNG_COMPRESSION,
-        filter,
-    ))?;
-    Ok(out.into_inner())
 }
 
 /// Writes a file that every shard writes the same (models, `camera.json`) through a temporary

@@ -42,8 +42,8 @@ use std::collections::BTreeSet;
 use std::io::{BufWriter, Write as _};
 use std::path::{Path, PathBuf};
 
-use image::codecs::png::{CompressionType, FilterType, PngEncoder};
-use image::{ExtendedColorType, ImageEncoder, RgbImage};
+use image::RgbImage;
+use image::codecs::png::{CompressionType, FilterType};
 use rayon::prelude::*;
 use serde::Serialize;
 
@@ -70,7 +70,7 @@ pub const INSTANCES_PER_IMAGE: u64 = 1_000;
 /// frame (one core): fast deflate with the Paeth filter, 1.4k frames/s and 41 KB, against
 /// 0.9k/s and 38 KB with the adaptive filter and 1.6k/s but 62 KB with Up (the fastest); with
 /// camera-like noise all three are about 530 KB, Paeth 0.53k/s, Up 0.55k/s, adaptive 0.36k/s.
-pub const PNG_COMPRESSION: CompressionType = CompressionType::Fast;
+pub const PNG_COMPRESSION: CompressionType = super::png::COMPRESSION;
 pub const PNG_FILTER: FilterType = FilterType::Paeth;
 
 /// The annotation file's name for `shard`: `instances.json` for the whole dataset,
@@ -347,24 +347,15 @@ fn today() -> (i64, String) {
 
 /// Writes `image` as a PNG at `path` (through its temporary name).
 pub fn write_png(path: &Path, image: &RgbImage) -> Result<(), DatasetError> {
-    let (pending, file) = Pending::create(path)
+    let bytes = super::png::encode(image, PNG_FILTER).map_err(|source| DatasetError::Encode {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    let (pending, mut file) = Pending::create(path)
         .map_err(|e| DatasetError::io(crate::output::atomic::tmp_path(path), "cannot create", e))?;
-    let mut writer = BufWriter::with_capacity(1 << 18, file);
-    PngEncoder::new_with_quality(&mut writer, PNG_COMPRESSION, PNG_FILTER)
-        .write_image(
-            image.as_raw(),
-            image.width(),
-            image.height(),
-            ExtendedColorType::Rgb8,
-        )
-        .map_err(|source| DatasetError::Encode {
-            path: path.to_path_buf(),
-            source,
-        })?;
-    writer
-        .flush()
+    file.write_all(&bytes)
         .map_err(|e| DatasetError::io(pending.tmp(), "cannot write", e))?;
-    drop(writer);
+    drop(file);
     pending
         .commit()
         .map_err(|e| DatasetError::io(path, "cannot rename the finished image to", e))

@@ -77,8 +77,7 @@ use arrow::array::{
 };
 use arrow::datatypes::{DataType, Field, Fields, Schema, SchemaRef};
 use arrow::record_batch::RecordBatch;
-use image::ImageEncoder;
-use image::codecs::png::{CompressionType, FilterType, PngEncoder};
+use image::codecs::png::FilterType;
 use parquet::arrow::ArrowWriter;
 use parquet::basic::Compression;
 use parquet::file::properties::WriterProperties;
@@ -434,17 +433,8 @@ struct Encoded {
     depth_hist: Option<ChannelHistograms>,
 }
 
-fn png(
-    bytes: &[u8],
-    w: u32,
-    h: u32,
-    kind: image::ExtendedColorType,
-) -> Result<Vec<u8>, image::ImageError> {
-    let mut out = Vec::new();
-    PngEncoder::new_with_quality(&mut out, CompressionType::Fast, FilterType::Adaptive)
-        .write_image(bytes, w, h, kind)?;
-    Ok(out)
-}
+/// The filter of LeRobot's PNGs (colour and depth).
+const PNG_FILTER: FilterType = FilterType::Adaptive;
 
 /// PNG-encodes a frame (colour unless it goes to a video; depth where asked) and counts its
 /// pixels for the statistics.
@@ -454,23 +444,20 @@ fn encode_frame(
     depth: bool,
     path: &Path,
 ) -> Result<Encoded, DatasetError> {
-    let (w, h) = frame.color.dimensions();
     let encode_err = |source| DatasetError::Encode {
         path: path.to_path_buf(),
         source,
     };
     let color_png = if embed_color {
-        Some(png(frame.color.as_raw(), w, h, image::ExtendedColorType::Rgb8).map_err(encode_err)?)
+        Some(super::png::encode(&frame.color, PNG_FILTER).map_err(encode_err)?)
     } else {
         None
     };
     let mut color_hist = ChannelHistograms::new(3, 256, 255.0);
     color_hist.add_frame(frame.color.as_raw());
     let (depth_png, depth_hist) = if depth {
-        let (dw, dh) = frame.depth_mm.dimensions();
         let raw = frame.depth_mm.as_raw();
-        let bytes: Vec<u8> = raw.iter().flat_map(|v| v.to_ne_bytes()).collect();
-        let encoded = png(&bytes, dw, dh, image::ExtendedColorType::L16).map_err(encode_err)?;
+        let encoded = super::png::encode(&frame.depth_mm, PNG_FILTER).map_err(encode_err)?;
         let mut hist = ChannelHistograms::new(1, 65536, 1.0);
         hist.add_frame(raw);
         (Some(encoded), Some(hist))

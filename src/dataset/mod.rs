@@ -17,6 +17,7 @@ pub mod command;
 pub mod error;
 pub mod frame;
 pub mod lerobot;
+pub mod png;
 pub mod render;
 pub mod source;
 
