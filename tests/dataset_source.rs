@@ -2,6 +2,10 @@
 //! models rendered at the true poses, and perception's auto-labels agree with the truth.
 
 use duplo_batch::dataset::LabelSource;
+mod common;
+
+use std::collections::BTreeMap;
+
 use duplo_batch::dataset::frame::{LabeledFrame, Mask};
 use duplo_batch::dataset::render::silhouette;
 use duplo_batch::dataset::source::{SourceOptions, for_each_batch, recording_info};
@@ -10,12 +14,19 @@ use duplo_batch::model::Catalog;
 use duplo_batch::perception::command::choose_pipeline;
 use duplo_batch::progress::NoProgress;
 
-fn frames(name: &str, labels: LabelSource, every: u64) -> Vec<LabeledFrame> {
-    let path = format!(
+fn fixture(name: &str) -> String {
+    format!(
         "{}/datasets/fixtures/{name}.mcap",
         env!("CARGO_MANIFEST_DIR")
-    );
-    let rec = ingest::open(&path, &OpenOptions::default()).unwrap();
+    )
+}
+
+fn frames(name: &str, labels: LabelSource, every: u64) -> Vec<LabeledFrame> {
+    frames_of(&fixture(name), labels, every)
+}
+
+fn frames_of(path: &str, labels: LabelSource, every: u64) -> Vec<LabeledFrame> {
+    let rec = ingest::open(path, &OpenOptions::default()).unwrap();
     let (pipeline, _) = choose_pipeline(&rec, None, &[]).unwrap();
     let info = recording_info(&rec, 0, labels).unwrap();
     let options = SourceOptions {
@@ -143,4 +154,52 @@ fn perception_labels_agree_with_the_truth() {
         ious[ious.len() / 2]
     );
     assert!(missed * 10 <= ious.len(), "{missed} of {}", ious.len());
+}
+
+/// Perception's labels read only what a robot records: the same recording with `/gt/*`,
+/// `/assembly/event` and the generator's verdicts removed (by the `mcap` package) gives the
+/// same labels, pose for pose and pixel for pixel.
+#[test]
+fn perception_labels_need_no_truth_and_no_events() {
+    let tmp = tempfile::tempdir().unwrap();
+    let src = fixture("tier1-ur5-clean");
+    let out = tmp.path().join("robot-only.mcap");
+    let kept: BTreeMap<String, u64> = common::peer_json(
+        "mcap",
+        "peers/mcap_strip.py",
+        &[
+            src.as_str(),
+            out.to_str().unwrap(),
+            "/gt/",
+            "/assembly/event",
+        ],
+    );
+    assert!(
+        kept.keys()
+            .all(|t| !t.starts_with("/gt/") && t != "/assembly/event"),
+        "{kept:?}"
+    );
+    let full = frames("tier1-ur5-clean", LabelSource::Perception, 8);
+    let robot_only = frames_of(out.to_str().unwrap(), LabelSource::Perception, 8);
+    assert_eq!(full.len(), robot_only.len());
+    let labels = |f: &LabeledFrame| {
+        f.instances
+            .iter()
+            .map(|i| {
+                (
+                    i.instance_id,
+                    i.color.clone(),
+                    i.camera_from_model,
+                    i.mask_visib.clone(),
+                )
+            })
+            .collect::<Vec<_>>()
+    };
+    let mut count = 0;
+    for (a, b) in full.iter().zip(&robot_only) {
+        assert_eq!(a.stamp_ns, b.stamp_ns);
+        assert_eq!(labels(a), labels(b));
+        count += a.instances.len();
+    }
+    assert!(count >= 10, "{count} labels: the comparison must cover labels");
 }
