@@ -201,5 +201,8 @@ fn perception_labels_need_no_truth_and_no_events() {
         assert_eq!(labels(a), labels(b));
         count += a.instances.len();
     }
-    assert!(count >= 10, "{count} labels: the comparison must cover labels");
+    assert!(
+        count >= 10,
+        "{count} labels: the comparison must cover labels"
+    );
 }
