@@ -29,7 +29,7 @@ use duplo_batch::perception::frame::{
 use duplo_batch::perception::segment::{
     Cloud, Heights, classify_brick_pixels, segment, split_layers,
 };
-use duplo_batch::perception::{fit_planes, support_planes};
+use duplo_batch::perception::support_planes;
 use duplo_batch::pipeline::Pipeline;
 use duplo_batch::sync::RgbdFrame;
 use duplo_batch::synth::recording::{NoProgress, synthesize};
@@ -65,6 +65,7 @@ impl Frame {
             base_from_camera: self.base_from_camera,
             tcp_in_camera: self.tcp_in_camera,
             flange_in_camera: self.flange_in_camera,
+            gripper: Some(duplo_batch::robot::gripper::GripperModel::Robotiq2F85.dims()),
             plates,
             plate_anchors: &[],
         }
@@ -132,7 +133,7 @@ fn print_stage_profile(
     const ROUNDS: usize = 5;
     let names = [
         "Cloud::from_depth",
-        "strided + fit_planes + support_planes",
+        "support_candidates (levels) + support_planes",
         "Heights::new",
         "classify_brick_pixels",
         "segment",
@@ -153,8 +154,7 @@ fn print_stage_profile(
             };
             let cloud = Cloud::from_depth(&f.pixels.depth, cam, det.depth_range()).expect("depth");
             lap(0, &mut t);
-            let strided = cloud.strided((cam.width / 160).max(1));
-            let planes = fit_planes(&strided, &det.plane_options()).unwrap_or_default();
+            let planes = det.support_candidates(&cloud, (cam.width / 160).max(1));
             let support: Vec<_> = support_planes(&planes)
                 .into_iter()
                 .filter(|s| s.height_m.abs() < SUPPORT_MAX_LAYERS * layer_m)

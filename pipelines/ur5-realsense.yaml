@@ -70,11 +70,12 @@ perception:
   # are the floor or the room, and there the RMS error (about 8 mm) is no use for a 19.2 mm
   # brick.
   depth_max_m: 1.5
-  # A point within 6 mm of a plate plane is on it (RANSAC inlier): about 2.5 sigma of the
+  # A point within 6 mm of a plate or table level is on it (its inlier band): about 2.5 sigma of the
   # depth error at 0.8 m, and under a third of a brick's 19.2 mm height, so a brick's top is
   # never taken for plate.
   plane_inlier_m: 0.006
-  # RANSAC iterations per plane (1000): with as few as 20 % of the points on a plate, 1000
+  # RANSAC iterations per plane (1000), for the fallback where the patches agree on no up
+  # direction (src/perception/levels.rs): with as few as 20 % of the points on a plate, 1000
   # three-point samples miss an all-inlier sample with probability under 0.04 %.
   plane_ransac_iterations: 1000
   # A point at least 10 mm above a plate plane belongs to a brick: above the plane's 6 mm

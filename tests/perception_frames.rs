@@ -48,6 +48,7 @@ fn detect(
         base_from_camera: None,
         tcp_in_camera: None,
         flange_in_camera: None,
+        gripper: None,
         plates: &[],
         plate_anchors: &[],
     };

@@ -39,6 +39,7 @@ fn each_detection_has_the_icp_case_that_register_repeats() {
             base_from_camera,
             tcp_in_camera: None,
             flange_in_camera: None,
+            gripper: None,
             plates: ctx.plates(),
             plate_anchors: ctx.anchors(),
         };

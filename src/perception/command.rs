@@ -9,7 +9,7 @@
 use std::path::{Path, PathBuf};
 
 use super::detection::Detection;
-use super::frame::{GeometricDetector, Rejection};
+use super::frame::{GeometricDetector, Rejected};
 use super::frozen::{FrozenOptions, FrozenScene};
 use super::query::{Query, QueryError};
 use super::run::{Context, PerceiveOptions, PerceiveSummary, PerceptionError, perceive};
@@ -201,7 +201,7 @@ pub fn run_perceive(
                 .filter(|(d, _)| query.as_ref().is_none_or(|q| q.matches(d)))
                 .collect();
             selected += rows.len() as u64;
-            let rejected: Vec<(Rejection, u32)> = if query.is_some() {
+            let rejected: Vec<Rejected> = if query.is_some() {
                 Vec::new()
             } else {
                 frame.rejected
@@ -222,6 +222,7 @@ pub fn run_perceive(
                     &frame.camera,
                     &pixels.color,
                     &rows,
+                    &rejected,
                     catalog,
                 )?;
                 debug_images += 1;
@@ -276,11 +277,13 @@ fn write_debug_image(
     camera: &crate::model::camera::PinholeCamera,
     color: &crate::msg::image::Pixels,
     rows: &[(Detection, Option<u64>)],
+    rejected: &[Rejected],
     catalog: &Catalog,
 ) -> Result<(), PerceiveError> {
     let Some(mut img) = super::debug::to_rgb(color) else {
         return Ok(());
     };
+    super::debug::draw_rejected(&mut img, rejected);
     super::debug::draw_detections(&mut img, camera, rows, |t| {
         let b = catalog.get(t)?;
         Some([

@@ -1,6 +1,7 @@
 //! Overlays for a person to look at (`perceive --debug-images`): the colour frame with each
 //! detection's mask outline, its model's footprint box and projected pose axes (x red, y
-//! green, z blue), and a label with its colour, type and track.
+//! green, z blue), and a label with its colour, type and track; and each rejected region's box
+//! with its verdict, in red.
 //!
 //! Labels are drawn with a built-in 5x7 pixel font (digits, letters, a few signs), so no font
 //! file or text crate is needed for a debugging aid.
@@ -9,6 +10,8 @@ use image::{Rgb, RgbImage};
 use nalgebra::{Isometry3, Point3, Vector3};
 
 use super::detection::{Detection, GripperRelation};
+use super::frame::Rejected;
+use super::tables::verdict_name;
 use crate::model::camera::PinholeCamera;
 use crate::msg::image::Pixels;
 
@@ -48,6 +51,25 @@ pub fn draw_detections(
             None => format!("{} {}", d.color, short_type(&d.brick_type)),
         };
         text(img, u0, v0.saturating_sub(9), &label, outline);
+    }
+}
+
+/// Smallest region (pixels) whose rejection [`draw_rejected`] marks: smaller ones are specks of
+/// a side face or the arm, and would hide the picture.
+pub const DRAWN_REJECTION_MIN_PIXELS: u32 = 60;
+
+/// Draws each rejected region of at least [`DRAWN_REJECTION_MIN_PIXELS`] as a red box labelled
+/// with its verdict and colour.
+pub fn draw_rejected(img: &mut RgbImage, rejected: &[Rejected]) {
+    let red = Rgb([255, 40, 40]);
+    for r in rejected
+        .iter()
+        .filter(|r| r.pixels >= DRAWN_REJECTION_MIN_PIXELS)
+    {
+        let [u0, v0, u1, v1] = r.bbox;
+        rect(img, u0, v0, u1, v1, red);
+        let label = format!("{} {}", verdict_name(r.why).replace('_', " "), r.color);
+        text(img, u0, v1.saturating_add(2), &label, red);
     }
 }
 

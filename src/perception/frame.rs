@@ -10,6 +10,7 @@ use nalgebra::{Isometry3, Matrix3, Point3, Rotation3, Translation3, UnitQuaterni
 use super::color::{Palette, srgb8_to_linear};
 use super::detection::{Detection, FitQuality, GripperRelation, yaw_symmetry_order};
 use super::icp::{IcpOptions, refine};
+use super::levels::{LevelOptions, fit_levels};
 use super::model::BrickModel;
 use super::plane::{DepthRange, PlaneOptions, fit_planes, support_planes};
 use super::segment::{
@@ -20,6 +21,7 @@ use crate::model::camera::PinholeCamera;
 use crate::model::catalog::{BrickType, Catalog};
 use crate::msg::image::Pixels;
 use crate::pipeline::PerceptionSettings;
+use crate::robot::gripper::GripperDims;
 use crate::synth::scene::STUD_HEIGHT_M;
 
 /// Distance (m) from the TCP within which a brick is the one between the fingers.
@@ -43,6 +45,9 @@ pub const TRUNCATED_OUTLINE_NEAR_GRIPPER: f64 = 0.02;
 pub const MAX_RESTING_TILT_DEG: f64 = 20.0;
 /// Height step (m) beyond a region's outline that marks a brick standing on it.
 pub const COVER_STEP_M: f32 = 0.003;
+/// How far (px) beyond a region's outline [`occluded_outline_fraction`] looks for a brick
+/// standing on it: that brick's side face, foreshortened, rises across several pixels.
+const COVER_SEARCH_PX: i64 = 8;
 /// Points of a region used by ICP at most (every k-th, in pixel order).
 const MAX_ICP_POINTS: usize = 600;
 
@@ -59,6 +64,8 @@ pub struct FrameInput<'a> {
     /// The TCP and the flange in the camera frame at the frame stamp, when TF has them.
     pub tcp_in_camera: Option<Isometry3<f64>>,
     pub flange_in_camera: Option<Isometry3<f64>>,
+    /// The gripper's body sizes (in the TCP frame), to tell its palm from a brick.
+    pub gripper: Option<GripperDims>,
     /// Plate frames (name, pose in base) that name a detection's region.
     pub plates: &'a [(String, Isometry3<f64>)],
     /// A point on each plate in the base frame (see [`super::run::plate_anchors`]).
@@ -82,17 +89,31 @@ pub enum Rejection {
     /// Its top stands lower than a brick's (the side of a plate, a cable): no brick is under
     /// [`MIN_TOP_LAYERS`] of a layer tall.
     TooLow,
+    /// It lies inside the gripper's palm and flange (a white hand's top face looks like a
+    /// white brick's): it is the robot.
+    OnGripper,
     /// Something in front of it (the gripper, another brick) or the image border cuts its
     /// outline, and a larger type would fit what is hidden: its type is not known from this
     /// frame.
     Truncated,
 }
 
+/// A region set aside: why, and where (for the tables and the debug overlays).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Rejected {
+    pub why: Rejection,
+    /// Its palette colour's name.
+    pub color: String,
+    pub pixels: u32,
+    /// Pixel box `[u0, v0, u1, v1]`, inclusive.
+    pub bbox: [u32; 4],
+}
+
 /// One frame's detections and what was set aside.
 #[derive(Debug, Clone, Default)]
 pub struct FrameDetections {
     pub detections: Vec<Detection>,
-    pub rejected: Vec<(Rejection, u32)>,
+    pub rejected: Vec<Rejected>,
     /// Support planes found (table and plate tops).
     pub support_planes: usize,
 }
@@ -177,6 +198,25 @@ impl GeometricDetector {
             max_planes: 3,
             seed: 0x5eed,
         }
+    }
+
+    /// The planes bricks may stand on: parallel levels from patch normals
+    /// ([`super::levels`]), or sequential RANSAC where the patches agree on no up direction.
+    pub fn support_candidates(&self, cloud: &Cloud, stride: u32) -> Vec<super::plane::Plane> {
+        let options = self.plane_options();
+        let (grid, width) = cloud.strided_grid(stride);
+        let levels = fit_levels(
+            &grid,
+            width,
+            &LevelOptions {
+                inlier_m: options.inlier_m,
+                min_inliers: options.min_inliers,
+            },
+        );
+        if !levels.is_empty() {
+            return levels;
+        }
+        fit_planes(&cloud.strided(stride), &options).unwrap_or_default()
     }
 
     /// The region options at `camera`'s resolution.
@@ -265,8 +305,7 @@ impl GeometricDetector {
             });
         }
         let stride = (cam.width / 160).max(1);
-        let strided = cloud.strided(stride);
-        let planes = fit_planes(&strided, &self.plane_options()).unwrap_or_default();
+        let planes = self.support_candidates(&cloud, stride);
         // Plates are thinner than a brick layer: a parallel plane a layer or more above the
         // largest is the tops of bricks standing on it, not something they stand on.
         let support: Vec<_> = support_planes(&planes)
@@ -305,7 +344,12 @@ impl GeometricDetector {
                     d.index = out.detections.len() as u32;
                     out.detections.push(d);
                 }
-                Err(why) => out.rejected.push((why, region.pixels.len() as u32)),
+                Err(why) => out.rejected.push(Rejected {
+                    why,
+                    color: self.colors[usize::from(region.class)].clone(),
+                    pixels: region.pixels.len() as u32,
+                    bbox: pixel_bbox(&region.pixels, cloud.width),
+                }),
             }
         }
         if let Some(base_from_camera) = frame.base_from_camera {
@@ -353,6 +397,9 @@ impl GeometricDetector {
         if top.len() < 8 {
             return Err(Rejection::NoTopFace);
         }
+        if inside_gripper_body(frame, &pts) {
+            return Err(Rejection::OnGripper);
+        }
         let mut hs: Vec<f32> = region
             .pixels
             .iter()
@@ -387,8 +434,15 @@ impl GeometricDetector {
             region,
             cloud.width,
         ) != GripperRelation::Free;
-        let hidden =
-            occluded_outline_fraction(region, owned, cloud, heights, self.layer_m, STUD_HEIGHT_M);
+        let hidden = occluded_outline_fraction(
+            region,
+            owned,
+            cloud,
+            heights,
+            self.layer_m,
+            STUD_HEIGHT_M,
+            h95,
+        );
         let truncated = between_fingers
             || hidden > TRUNCATED_OUTLINE
             || (near_gripper && hidden > TRUNCATED_OUTLINE_NEAR_GRIPPER);
@@ -694,6 +748,33 @@ fn pixel_bbox(pixels: &[u32], width: u32) -> [u32; 4] {
 
 /// Held when the brick's centre is within [`HELD_RADIUS_M`] of the TCP; occluded when its
 /// pixels come within the image of a [`GRIPPER_RADIUS_M`] sphere around the TCP or the flange.
+/// Margin (m) around the gripper's palm and flange within which a region's centre is the
+/// gripper: a pixel's depth error and the palm's rounded edges.
+pub const GRIPPER_BODY_MARGIN_M: f64 = 0.01;
+
+/// Whether the centroid of `pts` (camera frame) lies in the gripper's palm or flange, the box
+/// from the palm's bottom to the flange face around the tool axis, grown by
+/// [`GRIPPER_BODY_MARGIN_M`]. A brick between the fingers is below the palm, and is not.
+fn inside_gripper_body(frame: &FrameInput<'_>, pts: &[Vector3<f64>]) -> bool {
+    let (Some(tcp), Some(dims)) = (frame.tcp_in_camera, frame.gripper) else {
+        return false;
+    };
+    if pts.is_empty() {
+        return false;
+    }
+    let c = pts.iter().sum::<Vector3<f64>>() / pts.len() as f64;
+    let p = tcp.inverse_transform_point(&Point3::from(c));
+    let m = GRIPPER_BODY_MARGIN_M;
+    let half = [
+        dims.palm_size_m[0].max(2.0 * dims.flange_radius_m) / 2.0 + m,
+        dims.palm_size_m[1].max(2.0 * dims.flange_radius_m) / 2.0 + m,
+    ];
+    p.x.abs() <= half[0]
+        && p.y.abs() <= half[1]
+        && p.z <= dims.palm_bottom_z_m + m
+        && p.z >= dims.flange_z_m - m
+}
+
 fn gripper_relation(
     frame: &FrameInput<'_>,
     camera_pose: &Isometry3<f64>,
@@ -861,11 +942,15 @@ fn occluded_outline_fraction(
     heights: &Heights,
     layer_m: f64,
     stud_m: f64,
+    own_top_m: f64,
 ) -> f64 {
     let (w, h) = (cloud.width as i64, cloud.height as i64);
     let inside = |j: u32| owned.owner[j as usize] == owned.id;
     let (mut outline, mut occluded) = (0usize, 0usize);
-    let cover_above = (f64::from(region.layer + 1) * layer_m + stud_m) as f32 + COVER_STEP_M;
+    // Above this brick's studs: nominally a whole layer plus studs, but a brick resting on
+    // the studs of its support (not pressed down) reads a stud higher, so its own top counts.
+    let nominal = f64::from(region.layer + 1) * layer_m + stud_m;
+    let cover_above = nominal.max(own_top_m) as f32 + COVER_STEP_M;
     for &i in &region.pixels {
         let (u, v) = (i64::from(i) % w, i64::from(i) / w);
         let z = cloud.points[i as usize][2];
@@ -888,7 +973,7 @@ fn occluded_outline_fraction(
                 hidden = true;
             }
             // A brick standing on this one: a few pixels out, the surface is above its studs.
-            for step in 2..=4 {
+            for step in 2..=COVER_SEARCH_PX {
                 let (fu, fv) = (u + step * du, v + step * dv);
                 if fu < 0 || fv < 0 || fu >= w || fv >= h {
                     break;

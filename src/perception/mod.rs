@@ -3,7 +3,9 @@
 //!
 //! Per frame ([`frame`], behind the [`Detector`](frame::Detector) trait so that a learned
 //! detector can replace the classical one): depth pixels back-projected ([`segment::Cloud`]),
-//! the plate and table planes by RANSAC ([`plane`]), each pixel's height above the plane under
+//! the plate and table tops as parallel levels along the up direction small patches agree on
+//! ([`levels`]; sequential RANSAC, [`plane`], where they agree on none), each pixel's height
+//! above the plane under
 //! it, brick pixels (high enough) named by palette colour ([`color`]), connected regions of one
 //! colour split into stacked bricks by height ([`segment`]), each region's footprint box fitted
 //! to the catalog's types ([`shape`]), a pose from its top face and box refined by
@@ -31,6 +33,7 @@ pub mod evaluate;
 pub mod frame;
 pub mod frozen;
 pub mod icp;
+pub mod levels;
 pub mod model;
 pub mod perturb;
 pub mod plane;

@@ -12,7 +12,7 @@ use nalgebra::Isometry3;
 use rayon::prelude::*;
 
 use super::detection::Detection;
-use super::frame::{Detector, FrameError, FrameInput, Rejection};
+use super::frame::{Detector, FrameError, FrameInput, Rejected};
 use crate::ingest::Recording;
 use crate::model::camera::PinholeCamera;
 use crate::pipeline::Pipeline;
@@ -64,7 +64,7 @@ pub struct PerceivedFrame {
     pub base_from_camera: Option<Isometry3<f64>>,
     pub tcp_in_base: Option<Isometry3<f64>>,
     pub detections: Vec<Detection>,
-    pub rejected: Vec<(Rejection, u32)>,
+    pub rejected: Vec<Rejected>,
 }
 
 /// What [`perceive`] saw.
@@ -214,6 +214,7 @@ impl Shared<'_> {
             base_from_camera,
             tcp_in_camera: in_camera(tcp_in_base),
             flange_in_camera: in_camera(flange_in_base),
+            gripper: Some(self.pipeline.gripper_model().dims()),
             plates: self.plates,
             plate_anchors: self.anchors,
         };

@@ -87,6 +87,21 @@ impl Cloud {
             .then(|| Vector3::new(f64::from(p[0]), f64::from(p[1]), f64::from(p[2])))
     }
 
+    /// Every `stride`-th point of every `stride`-th row, NaN where no reading, row-major, and
+    /// the grid's width (for [`super::levels::fit_levels`]).
+    pub fn strided_grid(&self, stride: u32) -> (Vec<[f64; 3]>, usize) {
+        let stride = stride.max(1) as usize;
+        let width = (self.width as usize).div_ceil(stride);
+        let mut out = Vec::with_capacity(width * (self.height as usize).div_ceil(stride));
+        for v in (0..self.height as usize).step_by(stride) {
+            for u in (0..self.width as usize).step_by(stride) {
+                let p = self.points[v * self.width as usize + u];
+                out.push(p.map(f64::from));
+            }
+        }
+        (out, width)
+    }
+
     /// Every `stride`-th valid point of every `stride`-th row (for plane fitting).
     pub fn strided(&self, stride: u32) -> Vec<[f64; 3]> {
         let stride = stride.max(1) as usize;

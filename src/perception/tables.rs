@@ -15,7 +15,7 @@ use std::path::Path;
 use arrow::datatypes::{DataType, Field};
 
 use super::detection::Detection;
-use super::frame::Rejection;
+use super::frame::{Rejected, Rejection};
 use super::track::FusedPose;
 use crate::output::OutputError;
 use crate::output::rows::{Cell, RowTable, pose_cells, pose_fields, time_field};
@@ -124,6 +124,7 @@ pub fn verdict_name(r: Rejection) -> &'static str {
     match r {
         Rejection::NoTopFace => "no_top_face",
         Rejection::NoCatalogType => "no_catalog_type",
+        Rejection::OnGripper => "on_gripper",
         Rejection::ColorNotInType => "color_not_in_type",
         Rejection::PoorFit => "poor_fit",
         Rejection::Truncated => "truncated",
@@ -185,7 +186,7 @@ impl PerceptionTables {
         stamp_ns: i64,
         frame_index: u64,
         detections: &[(Detection, Option<u64>)],
-        rejected: &[(Rejection, u32)],
+        rejected: &[Rejected],
     ) -> Result<(), OutputError> {
         let run = self.run_id.clone();
         for (k, (d, track)) in detections.iter().enumerate() {
@@ -235,16 +236,16 @@ impl PerceptionTables {
             ]);
             self.poses.push(&row)?;
         }
-        for (k, (why, pixels)) in rejected.iter().enumerate() {
+        for (k, r) in rejected.iter().enumerate() {
             let row = [
                 Cell::Str(&run),
                 Cell::Time(stamp_ns),
                 Cell::U64(Some(frame_index)),
                 Cell::U32((detections.len() + k) as u32),
-                Cell::Str(verdict_name(*why)),
+                Cell::Str(verdict_name(r.why)),
                 Cell::Bool(false),
                 Cell::U64(None),
-                Cell::Str(""),
+                Cell::Str(&r.color),
                 Cell::Str(""),
                 Cell::Str(""),
                 Cell::Str(""),
@@ -252,11 +253,11 @@ impl PerceptionTables {
                 Cell::F64(None),
                 Cell::F64(None),
                 Cell::F64(None),
-                Cell::U32(*pixels),
-                Cell::U32(0),
-                Cell::U32(0),
-                Cell::U32(0),
-                Cell::U32(0),
+                Cell::U32(r.pixels),
+                Cell::U32(r.bbox[0]),
+                Cell::U32(r.bbox[1]),
+                Cell::U32(r.bbox[2]),
+                Cell::U32(r.bbox[3]),
             ];
             self.detections.push(&row)?;
         }
