@@ -88,16 +88,22 @@ pub fn structural(
     let targets = realized::targets(spec);
     let mut pairs = realized::match_to_targets(&in_area, &targets, catalog, settings);
     // Bricks no view showed but a seated brick stands on: they are there (a brick does not sit
-    // seated on nothing), where the target puts them. Twice, for a hidden brick under a hidden
-    // brick.
+    // seated on nothing), and the studs of the seated brick above hold them where the target
+    // puts them relative to it: a stack built off-centre carries its hidden bricks along.
+    // Twice, for a hidden brick under a hidden brick.
     for _ in 0..2 {
         let hidden = hidden_supports(&in_area, &pairs, &targets, spec, catalog, settings);
         if hidden.is_empty() {
             break;
         }
-        for t in hidden {
+        for (t, upper) in hidden {
+            let above = &in_area[upper.1];
+            let pose = realized::aligned_pose(above, &targets[upper.0], catalog)
+                * targets[upper.0].pose.inverse()
+                * targets[t].pose;
             in_area.push(Brick {
                 name: format!("inferred {}", targets[t].name),
+                pose,
                 ..targets[t].clone()
             });
         }
@@ -161,7 +167,8 @@ pub fn structural(
 }
 
 /// The unmatched targets that a matched, seated (seat gap within `replay.seat_gap_m`) target
-/// brick of the layer above stands on.
+/// brick of the layer above stands on, each with the first such brick above (its target index
+/// and its index in `in_area`).
 fn hidden_supports(
     in_area: &[Brick],
     pairs: &[Option<usize>],
@@ -169,7 +176,7 @@ fn hidden_supports(
     spec: &TargetSpec,
     catalog: &Catalog,
     settings: &ReplaySettings,
-) -> Vec<usize> {
+) -> Vec<(usize, (usize, usize))> {
     realized::target_connections(spec)
         .into_iter()
         .filter_map(|(upper, lower)| {
@@ -177,16 +184,16 @@ fn hidden_supports(
             if pairs[lower].is_some() {
                 return None;
             }
-            let u = &in_area[pairs[upper]?];
-            let e = realized::error(u, &targets[upper], catalog)?;
+            let k = pairs[upper]?;
+            let e = realized::error(&in_area[k], &targets[upper], catalog)?;
             let seated = e.seat_gap_m.abs() <= settings.seat_gap_m
                 && e.tilt_deg <= settings.tilt_deg
                 && settings.is_placed(e.xy_m, e.dz_m, e.yaw_deg);
-            seated.then_some(lower)
+            seated.then_some((lower, (upper, k)))
         })
-        .fold(Vec::new(), |mut v, t| {
-            if !v.contains(&t) {
-                v.push(t);
+        .fold(Vec::new(), |mut v, (t, above)| {
+            if !v.iter().any(|(u, _)| *u == t) {
+                v.push((t, above));
             }
             v
         })
