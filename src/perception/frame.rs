@@ -434,7 +434,7 @@ impl GeometricDetector {
             region,
             cloud.width,
         ) != GripperRelation::Free;
-        let hidden = occluded_outline_fraction(
+        let outline = outline_flags(
             region,
             owned,
             cloud,
@@ -443,6 +443,7 @@ impl GeometricDetector {
             STUD_HEIGHT_M,
             h95,
         );
+        let hidden = occluded_outline_fraction(&outline);
         let truncated = between_fingers
             || hidden > TRUNCATED_OUTLINE
             || (near_gripper && hidden > TRUNCATED_OUTLINE_NEAR_GRIPPER);
@@ -452,7 +453,21 @@ impl GeometricDetector {
             .map(|t| t.studs[0] * t.studs[1])
             .max()
             .unwrap_or(0);
-        let partial = truncated && fit.brick_type.studs[0] * fit.brick_type.studs[1] < largest;
+        // Between the fingers the fingers cut it anywhere; elsewhere a larger type must fit
+        // through the sides that are hidden.
+        let larger = if between_fingers {
+            fit.brick_type.studs[0] * fit.brick_type.studs[1] < largest
+        } else {
+            larger_type_could_fit(
+                obb.size,
+                fit.brick_type,
+                &self.types,
+                self.pitch_m,
+                self.settings.box_size_tolerance_m,
+                hidden_by_side(&outline, cloud, &obb, &e1, &e2),
+            )
+        };
+        let partial = truncated && larger;
         if partial && !between_fingers {
             return Err(Rejection::Truncated);
         }
@@ -935,7 +950,17 @@ fn region_of(plates: &[PlateExtent], base_pose: &Isometry3<f64>) -> String {
 /// than [`COVER_STEP_M`] above the region's stud tops (a brick on top of it covers part of it). A neighbour without depth does not
 /// count: depth cameras lose pixels along every edge (the D435's invalid band, synth's
 /// grazing-angle dropout).
-fn occluded_outline_fraction(
+fn occluded_outline_fraction(outline: &[(u32, bool)]) -> f64 {
+    if outline.is_empty() {
+        0.0
+    } else {
+        outline.iter().filter(|(_, hidden)| *hidden).count() as f64 / outline.len() as f64
+    }
+}
+
+/// `region`'s outline pixels, each with whether it is hidden (see
+/// [`occluded_outline_fraction`]).
+fn outline_flags(
     region: &Region,
     owned: Owned<'_>,
     cloud: &Cloud,
@@ -943,10 +968,10 @@ fn occluded_outline_fraction(
     layer_m: f64,
     stud_m: f64,
     own_top_m: f64,
-) -> f64 {
+) -> Vec<(u32, bool)> {
     let (w, h) = (cloud.width as i64, cloud.height as i64);
     let inside = |j: u32| owned.owner[j as usize] == owned.id;
-    let (mut outline, mut occluded) = (0usize, 0usize);
+    let mut outline = Vec::new();
     // Above this brick's studs: nominally a whole layer plus studs, but a brick resting on
     // the studs of its support (not pressed down) reads a stud higher, so its own top counts.
     let nominal = f64::from(region.layer + 1) * layer_m + stud_m;
@@ -985,12 +1010,126 @@ fn occluded_outline_fraction(
                 }
             }
         }
-        outline += usize::from(edge);
-        occluded += usize::from(hidden);
+        if edge {
+            outline.push((i, hidden));
+        }
     }
-    if outline == 0 {
-        0.0
-    } else {
-        occluded as f64 / outline as f64
+    outline
+}
+
+/// Share of a side's outline that must be hidden for the brick to go on under what hides it.
+pub const SIDE_HIDDEN: f64 = 0.3;
+
+/// Hidden share of the outline along each side of `obb` (in the top plane's basis `e1`, `e2`):
+/// the two ends of the long axis, then of the short axis. An outline pixel belongs to the side
+/// it is nearest, relative to the box's half sizes; pixels without depth are left out.
+fn hidden_by_side(
+    outline: &[(u32, bool)],
+    cloud: &Cloud,
+    obb: &OrientedBox,
+    e1: &Vector3<f64>,
+    e2: &Vector3<f64>,
+) -> [f64; 4] {
+    let (ax, ay) = (obb.axis[0], obb.axis[1]);
+    let half = [obb.size[0].max(1e-6) / 2.0, obb.size[1].max(1e-6) / 2.0];
+    let mut counts = [(0usize, 0usize); 4];
+    for &(i, hidden) in outline {
+        let Some(p) = cloud.point(i as usize) else {
+            continue;
+        };
+        let (x, y) = (p.dot(e1) - obb.centre[0], p.dot(e2) - obb.centre[1]);
+        let (a, b) = ((x * ax + y * ay) / half[0], (-x * ay + y * ax) / half[1]);
+        let side = if a.abs() >= b.abs() {
+            usize::from(a < 0.0)
+        } else {
+            2 + usize::from(b < 0.0)
+        };
+        counts[side].0 += 1;
+        counts[side].1 += usize::from(hidden);
+    }
+    counts.map(|(n, h)| if n == 0 { 0.0 } else { h as f64 / n as f64 })
+}
+
+/// Whether a larger catalog type than `fit` could be what is seen: one at least the measured
+/// size along both axes, longer only along an axis with a side hidden by [`SIDE_HIDDEN`] or
+/// more (a fully seen end bounds the brick there).
+fn larger_type_could_fit(
+    measured: [f64; 2],
+    fit: &BrickType,
+    types: &[BrickType],
+    pitch_m: f64,
+    tolerance_m: f64,
+    sides: [f64; 4],
+) -> bool {
+    let area = |t: &BrickType| t.studs[0] * t.studs[1];
+    let open = [
+        sides[0] >= SIDE_HIDDEN || sides[1] >= SIDE_HIDDEN,
+        sides[2] >= SIDE_HIDDEN || sides[3] >= SIDE_HIDDEN,
+    ];
+    types.iter().filter(|t| area(t) > area(fit)).any(|t| {
+        let f = super::shape::footprint_m(t, pitch_m);
+        [[f[0], f[1]], [f[1], f[0]]].iter().any(|d| {
+            (0..2).all(|k| {
+                d[k] >= measured[k] - tolerance_m && (d[k] <= measured[k] + tolerance_m || open[k])
+            })
+        })
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn types() -> Vec<BrickType> {
+        canonical_types(Catalog::embedded())
+            .into_iter()
+            .cloned()
+            .collect()
+    }
+
+    fn two_by_two(types: &[BrickType]) -> &BrickType {
+        types.iter().find(|t| t.studs == [2, 2]).unwrap()
+    }
+
+    #[test]
+    fn a_two_by_two_seen_whole_on_three_sides_could_be_longer_only_through_the_fourth() {
+        let types = types();
+        let fit = two_by_two(&types);
+        let seen = [0.032, 0.032];
+        // Every side seen: it is a 2x2.
+        assert!(!larger_type_could_fit(
+            seen, fit, &types, 0.016, 0.006, [0.0; 4]
+        ));
+        // One end hidden by the gripper: a 4x2 could go on under it.
+        assert!(larger_type_could_fit(
+            seen,
+            fit,
+            &types,
+            0.016,
+            0.006,
+            [0.0, 0.5, 0.0, 0.0]
+        ));
+        // A little of one end hidden (under SIDE_HIDDEN): still bounded there.
+        assert!(!larger_type_could_fit(
+            seen,
+            fit,
+            &types,
+            0.016,
+            0.006,
+            [0.2, 0.0, 0.1, 0.0]
+        ));
+    }
+
+    #[test]
+    fn the_largest_type_can_never_be_larger() {
+        let types = types();
+        let largest = types
+            .iter()
+            .max_by_key(|t| t.studs[0] * t.studs[1])
+            .unwrap();
+        let f = super::super::shape::footprint_m(largest, 0.016);
+        assert!(!larger_type_could_fit(
+            f, largest, &types, 0.016, 0.006, [1.0; 4]
+        ));
     }
 }
