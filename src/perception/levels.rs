@@ -149,9 +149,10 @@ fn fit_normal(pts: &[Vector3<f64>]) -> Option<(Vector3<f64>, f64)> {
     })
 }
 
-/// The eigenvector of `cov`'s smallest eigenvalue, turned towards the camera as seen from a
-/// point at `toward`'s opposite (`n · toward < 0`).
-fn smallest_axis(cov: &Matrix3<f64>, toward: &Vector3<f64>) -> Option<Vector3<f64>> {
+/// The eigenvector of `cov`'s smallest eigenvalue (nalgebra's symmetric eigen-decomposition),
+/// unit, turned so that `n · toward < 0` (towards the camera for a point at `toward`); `None`
+/// when it is not finite. The least-squares normal of [`super::plane`] and of the patches.
+pub(super) fn smallest_axis(cov: &Matrix3<f64>, toward: &Vector3<f64>) -> Option<Vector3<f64>> {
     let eigen = cov.symmetric_eigen();
     let n: Vector3<f64> = eigen
         .eigenvectors

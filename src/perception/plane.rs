@@ -408,17 +408,8 @@ fn least_squares(
         let r = Vector3::from(points[i]) - c;
         cov += r * r.transpose();
     }
-    let eigen = cov.symmetric_eigen();
-    let smallest = eigen.eigenvalues.imin();
-    let mut n: Vector3<f64> = eigen.eigenvectors.column(smallest).into_owned();
-    if !(n.iter().all(|x| x.is_finite()) && n.norm() > 0.5) {
-        return None;
-    }
-    n = n.normalize();
     // Towards the camera: n · (0 − c) > 0.
-    if n.dot(&c) > 0.0 {
-        n = -n;
-    }
+    let n = super::levels::smallest_axis(&cov, &c)?;
     Some((n, -n.dot(&c), c))
 }
 
