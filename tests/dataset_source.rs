@@ -4,8 +4,6 @@
 use duplo_batch::dataset::LabelSource;
 mod common;
 
-use std::collections::BTreeMap;
-
 use duplo_batch::dataset::frame::{LabeledFrame, Mask};
 use duplo_batch::dataset::render::silhouette;
 use duplo_batch::dataset::source::{SourceOptions, for_each_batch, recording_info};
@@ -164,16 +162,7 @@ fn perception_labels_need_no_truth_and_no_events() {
     let tmp = tempfile::tempdir().unwrap();
     let src = fixture("tier1-ur5-clean");
     let out = tmp.path().join("robot-only.mcap");
-    let kept: BTreeMap<String, u64> = common::peer_json(
-        "mcap",
-        "peers/mcap_strip.py",
-        &[
-            src.as_str(),
-            out.to_str().unwrap(),
-            "/gt/",
-            "/assembly/event",
-        ],
-    );
+    let kept = common::strip_recording(&src, &out, &["/gt/", "/assembly/event"]);
     assert!(
         kept.keys()
             .all(|t| !t.starts_with("/gt/") && t != "/assembly/event"),

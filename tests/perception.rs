@@ -6,7 +6,7 @@ mod common;
 
 use std::collections::BTreeMap;
 
-use common::{peer_json, run, stderr, stdout};
+use common::{peer_json, run, stderr, stdout, strip_recording};
 use duplo_batch::ingest::{self, OpenOptions};
 use duplo_batch::model::catalog::Catalog;
 use duplo_batch::model::pose::rot_z;
@@ -336,15 +336,10 @@ fn tables_without_run_id(dir: &std::path::Path) -> BTreeMap<String, Value> {
 fn a_recording_without_ground_truth_or_events_perceives_the_same_bricks() {
     let dir = tempfile::tempdir().unwrap();
     let stripped = dir.path().join("robot.mcap");
-    let kept: BTreeMap<String, u64> = peer_json(
-        "mcap",
-        "peers/mcap_strip.py",
-        &[
-            fixture("tier3-ur5-tilt-insertion").as_str(),
-            stripped.to_str().unwrap(),
-            "/gt/",
-            "/assembly/event",
-        ],
+    let kept = strip_recording(
+        &fixture("tier3-ur5-tilt-insertion"),
+        &stripped,
+        &["/gt/", "/assembly/event"],
     );
     assert!(
         kept.keys()

@@ -8,7 +8,7 @@ mod common;
 
 use std::collections::BTreeMap;
 
-use common::{peer_json, run, stderr, stdout};
+use common::{peer_json, run, stderr, stdout, strip_recording};
 use duplo_batch::ingest::{self, OpenOptions};
 use duplo_batch::perception::command::choose_pipeline;
 use duplo_batch::replay::phases::{State, Timeline};
@@ -42,10 +42,7 @@ fn tables(dir: &std::path::Path) -> BTreeMap<String, Value> {
 /// the `mcap` package.
 fn stripped(name: &str, dir: &std::path::Path, drop: &[&str]) -> String {
     let out = dir.join(format!("{name}-stripped.mcap"));
-    let src = fixture(name);
-    let mut args = vec![src.as_str(), out.to_str().unwrap()];
-    args.extend_from_slice(drop);
-    let _: BTreeMap<String, u64> = peer_json("mcap", "peers/mcap_strip.py", &args);
+    strip_recording(&fixture(name), &out, drop);
     out.display().to_string()
 }
 
@@ -282,15 +279,7 @@ fn bad_input_is_one_line_naming_what_is_wrong_and_what_can_still_be_done_is() {
         )
     );
     let no_spec = dir.path().join("no-spec.mcap");
-    let _: BTreeMap<String, u64> = peer_json(
-        "mcap",
-        "peers/mcap_strip.py",
-        &[
-            fixture("tier1-ur5-clean").as_str(),
-            no_spec.to_str().unwrap(),
-            "@target.yaml",
-        ],
-    );
+    strip_recording(&fixture("tier1-ur5-clean"), &no_spec, &["@target.yaml"]);
     let o = run(&[
         "replay",
         no_spec.to_str().unwrap(),

@@ -221,6 +221,20 @@ pub fn peer_json<T: serde::de::DeserializeOwned, S: AsRef<std::ffi::OsStr>>(
     serde_json::from_slice(&out.stdout).expect("the peer prints JSON")
 }
 
+/// Copies the recording `src` to `out` without the topics (prefixes) and attachments (`@name`)
+/// in `drop`, and without the generator's verdicts, with the `mcap` package
+/// (`tests/peers/mcap_strip.py`); returns the message count of each topic kept.
+pub fn strip_recording(
+    src: &str,
+    out: &Path,
+    drop: &[&str],
+) -> std::collections::BTreeMap<String, u64> {
+    let out = out.to_str().expect("a UTF-8 path");
+    let mut args = vec![src, out];
+    args.extend_from_slice(drop);
+    peer_json("mcap", "peers/mcap_strip.py", &args)
+}
+
 /// Writes `bytes` to `dir/name` and returns the path as text (for command lines).
 pub fn write_file(dir: &Path, name: &str, bytes: impl AsRef<[u8]>) -> String {
     let path = dir.join(name);
