@@ -71,9 +71,10 @@ pub fn fit_levels(points: &[[f64; 3]], width: usize, options: &LevelOptions) -> 
         up = n;
         levels = find_levels(points, &up, options);
     }
+    let heights = heights_along(points, &up);
     let mut planes: Vec<Plane> = levels
         .iter()
-        .map(|&level| level_plane(points, &up, level, &levels, options.inlier_m))
+        .map(|&level| level_plane(points, &heights, &up, level, &levels, options.inlier_m))
         .filter(|p| p.inliers.len() >= options.min_inliers)
         .collect();
     planes.sort_by_key(|p| std::cmp::Reverse(p.inliers.len()));
@@ -318,15 +319,16 @@ fn joint_normal(
 }
 
 /// The plane of `level` along `up`: its inliers (nearest this level within `inlier_m`), their
-/// centroid moved onto the plane, and their RMS distance.
+/// centroid moved onto the plane, and their RMS distance; `s` holds the points' heights along
+/// `up` ([`heights_along`]).
 fn level_plane(
     points: &[[f64; 3]],
+    s: &[f64],
     up: &Vector3<f64>,
     level: f64,
     levels: &[f64],
     inlier_m: f64,
 ) -> Plane {
-    let s = heights_along(points, up);
     let k = levels
         .iter()
         .position(|&l| l == level)
