@@ -5,7 +5,7 @@
 //! The detector sits behind a trait so that a learned one (masks from a network, the same pose
 //! stage after it) can be added without touching tracking, queries or the writers.
 
-use nalgebra::{Isometry3, Matrix3, Point3, Rotation3, Translation3, UnitQuaternion, Vector3};
+use nalgebra::{Isometry3, Point3, Rotation3, Translation3, UnitQuaternion, Vector3};
 
 use super::color::{Palette, srgb8_to_linear};
 use super::detection::{Detection, FitQuality, GripperRelation, yaw_symmetry_order};
@@ -624,27 +624,13 @@ pub fn register(
     refine(model, scene, coarse, &IcpOptions::default())
 }
 
-/// Unit normal of the least-squares plane of `points`, turned to `up`'s side.
+/// Unit normal of the plane of `points` ([`super::levels::image_plane_fit`]), turned to
+/// `up`'s side; `up` where none fits.
 fn fit_normal(points: &[Vector3<f64>], up: &Vector3<f64>) -> Vector3<f64> {
-    let n = points.len() as f64;
-    let c = points.iter().sum::<Vector3<f64>>() / n;
-    let mut cov = Matrix3::zeros();
-    for p in points {
-        let d = p - c;
-        cov += d * d.transpose();
-    }
-    let eig = cov.symmetric_eigen();
-    let k = eig.eigenvalues.imin();
-    let normal = eig.eigenvectors.column(k).into_owned();
-    let normal = if normal.dot(up) < 0.0 {
-        -normal
-    } else {
-        normal
-    };
-    if normal.iter().all(|v| v.is_finite()) && normal.norm() > 0.5 {
-        normal.normalize()
-    } else {
-        *up
+    match super::levels::image_plane_fit(points) {
+        Some((n, _)) if n.dot(up) < 0.0 => -n,
+        Some((n, _)) => n,
+        None => *up,
     }
 }
 

@@ -12,16 +12,19 @@
 //!
 //! The steps ([`fit_levels`]):
 //! 1. Patch normals: the grid of points (every `stride`-th pixel) is cut into square patches;
-//!    each patch with enough readings and a least-squares residual under half the inlier band
-//!    (not across an edge) gives a normal towards the camera.
+//!    each patch with enough readings and a residual under half the inlier band (not across an
+//!    edge) gives a normal towards the camera, fitted in inverse depth ([`image_plane_fit`]:
+//!    unbiased where the noise lies along the rays).
 //! 2. Consensus (RANSAC over normals): each candidate patch normal counts the patches within
-//!    [`AGREE_DEG`], weighted by their points; the best one's agreeing normals are averaged.
+//!    [`AGREE_DEG`], weighted by their points; the best one's agreeing normals are averaged,
+//!    and again about that mean (mean shift).
 //! 3. Levels: the points' heights along that normal in a 1 mm histogram; the most populated
 //!    narrow window is a level, the band of `inlier_m` around it is removed, and again, until a
 //!    window holds fewer than `min_inliers` points. A narrow window finds a plate's body top
 //!    (where a brick's bottom sits), not the mean of its body and its studs.
-//! 4. Refinement: the normal is refitted to all levels' inliers at once, each about its own
-//!    centroid (one normal, one offset per level), and the levels are found again, twice.
+//! 4. Refinement: the normal is refitted to all levels' points near their modes at once (a
+//!    band of at least three times the patches' measured noise), each about its own centroid
+//!    (one normal, one offset per level), and the levels are found again, three times.
 //!
 //! When too few patches agree (a frame of arm and nothing else), the caller falls back to
 //! sequential RANSAC. Hand-written, like [`super::plane`]: no crate fits parallel planes.
@@ -46,6 +49,8 @@ const BIN_M: f64 = 0.001;
 const MAX_LEVELS: usize = 4;
 /// Refinements of the normal on all levels' inliers.
 const REFINEMENTS: usize = 3;
+/// Mean-shift rounds of the consensus normal.
+const CONSENSUS_ROUNDS: usize = 5;
 
 /// How [`fit_levels`] finds levels.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -60,12 +65,14 @@ pub struct LevelOptions {
 /// planes sharing one normal, largest first; empty when no consensus on the up direction.
 /// Each plane's inliers index into `points`.
 pub fn fit_levels(points: &[[f64; 3]], width: usize, options: &LevelOptions) -> Vec<Plane> {
-    let Some(mut up) = consensus_normal(&patch_normals(points, width, options.inlier_m)) else {
+    let patches = patch_normals(points, width, options.inlier_m);
+    let Some(mut up) = consensus_normal(&patches) else {
         return Vec::new();
     };
+    let within_m = refit_half_width_m(options, measured_noise_m(&patches));
     let mut levels = find_levels(points, &up, options);
     for _ in 0..REFINEMENTS {
-        let Some(n) = joint_normal(points, &up, &levels, mode_half_width_m(options)) else {
+        let Some(n) = joint_normal(points, &up, &levels, within_m) else {
             break;
         };
         up = n;
@@ -79,6 +86,20 @@ pub fn fit_levels(points: &[[f64; 3]], width: usize, options: &LevelOptions) -> 
         .collect();
     planes.sort_by_key(|p| std::cmp::Reverse(p.inliers.len()));
     planes
+}
+
+/// The depth noise (m) the smoothest patches show: their median RMS residual.
+fn measured_noise_m(patches: &[PatchNormal]) -> f64 {
+    let mut rms: Vec<f64> = patches.iter().map(|p| p.rms).collect();
+    rms.sort_by(f64::total_cmp);
+    rms.get(rms.len() / 2).copied().unwrap_or(0.0)
+}
+
+/// Half the band (m) of the points the normal is refitted on: a level's mode window, widened
+/// to three times the measured noise. A band narrower than the noise keeps the points that lie
+/// along the current normal and returns it unchanged, however tilted it is.
+fn refit_half_width_m(options: &LevelOptions, noise_m: f64) -> f64 {
+    mode_half_width_m(options).max(3.0 * noise_m)
 }
 
 /// A patch's normal (towards the camera) and its number of points.
@@ -108,7 +129,7 @@ fn patch_normals(points: &[[f64; 3]], width: usize, inlier_m: f64) -> Vec<PatchN
             if patch.len() < PATCH_MIN_POINTS {
                 continue;
             }
-            if let Some((normal, rms)) = fit_normal(&patch)
+            if let Some((normal, rms)) = image_plane_fit(&patch)
                 && rms <= inlier_m / 2.0
             {
                 out.push(PatchNormal {
@@ -136,18 +157,31 @@ fn smoothest(mut patches: Vec<PatchNormal>) -> Vec<PatchNormal> {
     patches
 }
 
-/// Least-squares normal of `pts` (towards the camera) and the RMS residual.
-fn fit_normal(pts: &[Vector3<f64>]) -> Option<(Vector3<f64>, f64)> {
-    let c = pts.iter().sum::<Vector3<f64>>() / pts.len() as f64;
-    let mut cov = Matrix3::zeros();
+/// A patch's plane normal (towards the camera) and RMS residual (m), fitted in inverse depth.
+///
+/// A plane `n · x = d` seen through a pinhole is linear in the image: `1/z = (n / d) · (x/z,
+/// y/z, 1)`. The pixel coordinates carry no noise and the depth all of it, so ordinary least
+/// squares of `1/z` on them is unbiased, and for a D435-like σ ∝ z² the noise of `1/z` is the
+/// same at every depth. A total-least-squares fit of the points (the covariance's smallest
+/// axis) is not: the noise lies along the ray, not along the normal, and over a patch a few
+/// centimetres wide it tips the normal by a degree or more at twice the D435's noise.
+pub(super) fn image_plane_fit(pts: &[Vector3<f64>]) -> Option<(Vector3<f64>, f64)> {
+    let mut ata = Matrix3::zeros();
+    let mut atb = Vector3::zeros();
     for p in pts {
-        let r = p - c;
-        cov += r * r.transpose();
+        let row = Vector3::new(p.x / p.z, p.y / p.z, 1.0);
+        ata += row * row.transpose();
+        atb += row / p.z;
     }
-    smallest_axis(&cov, &c).map(|n| {
-        let ss: f64 = pts.iter().map(|p| (p - c).dot(&n).powi(2)).sum();
-        (n, (ss / pts.len() as f64).sqrt())
-    })
+    let v = ata.cholesky()?.solve(&atb);
+    let norm = v.norm();
+    if !(norm.is_finite() && norm > 0.0) {
+        return None;
+    }
+    // `v · x = 1` on the plane: the normal towards the camera (at the origin) is `-v / |v|`.
+    let n = -v / norm;
+    let ss: f64 = pts.iter().map(|p| (n.dot(p) + 1.0 / norm).powi(2)).sum();
+    Some((n, (ss / pts.len() as f64).sqrt()))
 }
 
 /// The eigenvector of `cov`'s smallest eigenvalue (nalgebra's symmetric eigen-decomposition),
@@ -184,12 +218,21 @@ fn consensus_normal(patches: &[PatchNormal]) -> Option<Vector3<f64>> {
     if agreeing < MIN_AGREEING_PATCHES {
         return None;
     }
-    let mean = patches
-        .iter()
-        .filter(|p| p.normal.dot(&best) >= cos)
-        .map(|p| p.normal * p.points as f64)
-        .sum::<Vector3<f64>>();
-    (mean.norm() > 0.0).then(|| mean.normalize())
+    // Mean shift: the mean of the normals agreeing with the last mean, so that a candidate
+    // off the centre of a noisy spread does not hold the mean to its side.
+    let mut mean = best;
+    for _ in 0..CONSENSUS_ROUNDS {
+        let sum = patches
+            .iter()
+            .filter(|p| p.normal.dot(&mean) >= cos)
+            .map(|p| p.normal * p.points as f64)
+            .sum::<Vector3<f64>>();
+        if sum.norm() == 0.0 {
+            return None;
+        }
+        mean = sum.normalize();
+    }
+    Some(mean)
 }
 
 /// Heights (m) of the points along `up` (NaN where no reading).
@@ -360,17 +403,22 @@ fn level_plane(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::perception::perturb::gaussian;
     use crate::perception::plane::{PlaneOptions, fit_planes, support_planes};
+    use rand::SeedableRng;
+    use rand_chacha::ChaCha8Rng;
 
     /// A camera 0.8 m above a table seen 26° off vertical, at 160x120 points (640x480 taken
     /// every 4th pixel, fx 615): the table, and a studded plate 9.6 mm thick over the right
-    /// 40 % of the view, depth rounded to the millimetre like a 16UC1 image.
-    fn table_and_plate() -> (Vec<[f64; 3]>, usize, Vector3<f64>) {
+    /// 40 % of the view, depth with Gaussian noise of `noise` times synth's D435-like
+    /// σ = 0.0015 z² and rounded to the millimetre like a 16UC1 image.
+    fn table_and_plate(noise: f64) -> (Vec<[f64; 3]>, usize, Vector3<f64>) {
         let (w, h) = (160usize, 120usize);
         let tilt = 26f64.to_radians();
         // Up in the optical frame (y down, z forward), towards the camera.
         let up = Vector3::new(0.0, -tilt.sin(), -tilt.cos());
         let camera_height = 0.8;
+        let mut rng = ChaCha8Rng::seed_from_u64(7);
         let mut points = Vec::with_capacity(w * h);
         for v in 0..h {
             for u in 0..w {
@@ -387,6 +435,7 @@ mod tests {
                     + if on_plate { 0.0096 } else { 0.0 }
                     + if stud { 0.0045 } else { 0.0 };
                 let t = surface / up.dot(&ray);
+                let t = t + noise * 0.0015 * t * t * gaussian(&mut rng);
                 let z = (t * 1000.0).round() / 1000.0;
                 points.push([ray.x * z, ray.y * z, z]);
             }
@@ -394,9 +443,14 @@ mod tests {
         (points, w, up)
     }
 
-    #[test]
-    fn a_plate_beside_the_table_gives_two_levels_at_the_true_up_and_height() {
-        let (points, width, up) = table_and_plate();
+    fn degrees_between(a: &Vector3<f64>, b: &Vector3<f64>) -> f64 {
+        a.dot(b).clamp(-1.0, 1.0).acos().to_degrees()
+    }
+
+    /// The levels of `table_and_plate(noise)`: each normal within `max_deg` of the true up,
+    /// the plate's body top 9.6 mm above the table within `max_step_error_m`.
+    fn assert_two_levels(noise: f64, max_deg: f64, max_step_error_m: f64) {
+        let (points, width, up) = table_and_plate(noise);
         let options = LevelOptions {
             inlier_m: 0.006,
             min_inliers: 200,
@@ -404,21 +458,59 @@ mod tests {
         let planes = fit_levels(&points, width, &options);
         assert!(planes.len() >= 2, "{} levels", planes.len());
         for p in &planes {
-            let angle = p.normal.dot(&up).clamp(-1.0, 1.0).acos().to_degrees();
-            assert!(angle < 0.1, "normal {:?} is {angle}° off", p.normal);
+            let angle = degrees_between(&p.normal, &up);
+            assert!(angle < max_deg, "normal {:?} is {angle}° off", p.normal);
         }
         let support = support_planes(&planes);
         let heights: Vec<f64> = support.iter().map(|s| s.height_m).collect();
         let step = heights.last().unwrap() - heights.first().unwrap();
         // The plate's body top (where a brick's bottom sits), not the mean of body and studs.
-        assert!((step - 0.0096).abs() < 0.001, "levels {heights:?}");
+        assert!(
+            (step - 0.0096).abs() < max_step_error_m,
+            "levels {heights:?}"
+        );
+    }
+
+    #[test]
+    fn a_plate_beside_the_table_gives_two_levels_at_the_true_up_and_height() {
+        assert_two_levels(0.0, 0.1, 0.001);
+    }
+
+    #[test]
+    fn at_twice_the_d435_noise_the_levels_keep_the_true_up_and_height() {
+        assert_two_levels(2.0, 0.1, 0.001);
+    }
+
+    #[test]
+    fn a_noisy_patch_seen_at_an_angle_keeps_its_normal_in_inverse_depth_only() {
+        // Why patches are fitted in inverse depth: with the noise along the rays, the
+        // covariance's smallest axis of a patch 16 px wide tips by over a degree at twice the
+        // D435's noise; the inverse-depth fit stays within a fifth of one. Over 400 patches.
+        let (points, width, up) = table_and_plate(2.0);
+        let (mut image, mut total) = (Vector3::zeros(), Vector3::zeros());
+        for k in 0..400 {
+            let (u0, v0) = ((k % 20) * 4, (k / 20) * 4);
+            let patch: Vec<Vector3<f64>> = (0..16)
+                .map(|i| Vector3::from(points[(v0 + i / 4) * width + u0 + i % 4]))
+                .collect();
+            image += image_plane_fit(&patch).unwrap().0;
+            let c = patch.iter().sum::<Vector3<f64>>() / 16.0;
+            let cov = patch
+                .iter()
+                .fold(Matrix3::zeros(), |m, p| m + (p - c) * (p - c).transpose());
+            total += smallest_axis(&cov, &c).unwrap();
+        }
+        let image_deg = degrees_between(&image.normalize(), &up);
+        let total_deg = degrees_between(&total.normalize(), &up);
+        assert!(image_deg < 0.2, "inverse depth: {image_deg}° off");
+        assert!(total_deg > 1.0, "total least squares: {total_deg}° off");
     }
 
     #[test]
     fn sequential_ransac_on_the_same_scene_tilts_a_plane_across_table_and_plate() {
         // What the levels are for: a 6 mm band over a 9.6 mm step lets one tilted plane hold
         // both surfaces. Shown on the same scene, so the test above fails if the scene is easy.
-        let (points, _, up) = table_and_plate();
+        let (points, _, up) = table_and_plate(0.0);
         let valid: Vec<[f64; 3]> = points.into_iter().filter(|p| p[2].is_finite()).collect();
         let planes = fit_planes(
             &valid,

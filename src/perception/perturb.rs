@@ -137,7 +137,7 @@ fn map_depth(depth: &mut Pixels, mut f: impl FnMut(f64) -> Option<f64>) {
 }
 
 /// A standard normal sample (Box–Muller).
-fn gaussian(rng: &mut ChaCha8Rng) -> f64 {
+pub(crate) fn gaussian(rng: &mut ChaCha8Rng) -> f64 {
     let u1: f64 = rng.random::<f64>().max(1e-12);
     let u2: f64 = rng.random();
     (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
