@@ -371,9 +371,12 @@ pub fn components_within(width: usize, height: usize, pixels: &[u32]) -> Vec<Vec
 const TOP_BELOW_M: f64 = 0.005;
 const TOP_ABOVE_M: f64 = 0.012;
 
-/// The layer whose top face stands at `h_m` (studs included) above the support.
+/// The layer whose top face stands at `h_m` (studs included) above the support. A brick not
+/// pressed down stands up to a stud or so above its seat (an incomplete insertion; a tilted
+/// brick's raised edge likewise), never a layer: its face is rounded to a layer after taking a
+/// quarter layer off, so that a seat gap of up to three quarters of a layer keeps its layer.
 pub fn layer_of_top(h_m: f64, layer_m: f64, stud_m: f64) -> u32 {
-    (((h_m - stud_m / 2.0) / layer_m).round() - 1.0).max(0.0) as u32
+    (((h_m - stud_m - layer_m / 4.0) / layer_m).round() - 1.0).max(0.0) as u32
 }
 
 /// A region split into bricks stacked on each other (see the module doc): the top brick,
@@ -434,4 +437,35 @@ pub fn split_layers(
         }
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::layer_of_top;
+
+    const LAYER: f64 = 0.0192;
+    const STUD: f64 = 0.0045;
+
+    /// The studs' tops of a brick of `layer` standing `gap_m` above its seat.
+    fn top(layer: u32, gap_m: f64) -> f64 {
+        f64::from(layer + 1) * LAYER + STUD + gap_m
+    }
+
+    #[test]
+    fn a_seated_brick_keeps_its_layer() {
+        for layer in 0..4 {
+            assert_eq!(layer_of_top(top(layer, 0.0), LAYER, STUD), layer);
+            // Read a few millimetres low (depth noise, a tilted face's low edge).
+            assert_eq!(layer_of_top(top(layer, -0.004), LAYER, STUD), layer);
+        }
+    }
+
+    #[test]
+    fn a_brick_not_pressed_down_keeps_its_layer_up_to_three_quarters_of_one() {
+        // 7.9 mm: synth's largest incomplete insertion, once taken for the layer above.
+        for gap_m in [0.002, 0.0045, 0.0079, 0.012] {
+            assert_eq!(layer_of_top(top(0, gap_m), LAYER, STUD), 0, "gap {gap_m}");
+            assert_eq!(layer_of_top(top(2, gap_m), LAYER, STUD), 2, "gap {gap_m}");
+        }
+    }
 }
