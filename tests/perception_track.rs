@@ -688,3 +688,40 @@ fn a_frozen_observation_answers_later_queries_without_the_picked_bricks() {
     let blue = Query::parse("blue 2x2", catalog).unwrap();
     assert_eq!(scene.answer(&blue, tracker.picks()).len(), 1);
 }
+
+#[test]
+fn a_partial_view_beside_the_arm_keeps_its_track_but_not_its_pose() {
+    // A red 4x2 seen whole for 10 frames, then for 10 with the arm over one end: the part seen
+    // fits a 2x2 whose centre is a stud pitch off the brick's. The partial views join the
+    // track (same id, no new track), and its fused pose stays the whole views'.
+    let truth = yaw_pose([0.3, -0.1, SEATED_Z_M], 0.2);
+    let part = yaw_pose(
+        [
+            0.3 + 0.016 * 0.2f64.cos(),
+            -0.1 + 0.016 * 0.2f64.sin(),
+            SEATED_Z_M,
+        ],
+        0.2,
+    );
+    let mut tracker = Tracker::new(TrackOptions::default());
+    let mut ids = Vec::new();
+    for k in 0..20 {
+        let stamp = k * PERIOD_NS;
+        let d = if k < 10 {
+            resting("red", "brick_4x2", truth, stamp)
+        } else {
+            let mut d = detection("red", "", part, GripperRelation::Occluded, stamp);
+            d.partial = true;
+            d
+        };
+        ids.push(tracker.update(stamp, &[d], None)[0]);
+    }
+    assert!(
+        ids.iter().all(|id| id.is_some() && *id == ids[0]),
+        "{ids:?}"
+    );
+    let fused = single_window(tracker);
+    assert_eq!(fused.observations, 10);
+    assert_eq!(fused.brick_type, "brick_4x2");
+    assert!(position_error_m(&fused.base_pose, &truth) < 1e-9);
+}

@@ -362,16 +362,17 @@ impl<'a> Evaluator<'a> {
             e.matched_detections += 1;
             let t = &truth[k];
             if d.partial {
-                // The pose of the part seen: no pose error, no tilt or gap verdict.
+                // The pose of the part seen: its centre is not the brick's, so no pose error
+                // or region; its top face tilts and sits as the brick's does.
                 e.partial_matched += 1;
-                continue;
-            }
-            if let Some(err) = self.pose_error(d, t) {
-                e.errors.push(err);
-            }
-            if !t.region.is_empty() {
-                e.regions_known += 1;
-                e.regions_right += u64::from(d.region == t.region);
+            } else {
+                if let Some(err) = self.pose_error(d, t) {
+                    e.errors.push(err);
+                }
+                if !t.region.is_empty() {
+                    e.regions_known += 1;
+                    e.regions_right += u64::from(d.region == t.region);
+                }
             }
             if t.tilt_deg >= TILT_TRUE_DEG {
                 e.tilted += 1;

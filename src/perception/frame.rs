@@ -467,8 +467,10 @@ impl GeometricDetector {
                 hidden_by_side(&outline, cloud, &obb, &e1, &e2),
             )
         };
+        // Partly hidden by the gripper or the arm: reported as a partial view, of its colour,
+        // the hidden part keeping its type. Hidden by anything else, it is set aside.
         let partial = truncated && larger;
-        if partial && !between_fingers {
+        if partial && !near_gripper {
             return Err(Rejection::Truncated);
         }
         let color = self.colors[usize::from(region.class)].clone();
@@ -510,7 +512,7 @@ impl GeometricDetector {
             camera_pose,
             quality,
         );
-        if !partial && d.tilt_deg > MAX_RESTING_TILT_DEG && d.gripper != GripperRelation::Held {
+        if d.tilt_deg > MAX_RESTING_TILT_DEG && d.gripper != GripperRelation::Held {
             return Err(Rejection::Implausible);
         }
         if partial {

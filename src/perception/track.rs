@@ -300,6 +300,11 @@ impl Tracker {
                 (None, None) => continue,
             };
             ids[i] = Some(self.tracks[index].id);
+            if detections[i].partial && detections[i].gripper != GripperRelation::Held {
+                // Partly hidden by the arm: seen, but its pose is the part's, not the brick's.
+                self.tracks[index].last_seen_ns = stamp_ns;
+                continue;
+            }
             self.observe(index, &detections[i], stamp_ns, tcp.as_ref());
         }
         ids
@@ -378,7 +383,7 @@ impl Tracker {
         track: &Track,
         tcp_in_base: Option<&Isometry3<f64>>,
     ) -> Option<f64> {
-        // A partial view (between the fingers) has no type of its own: its colour decides.
+        // A partial view has no type of its own: its colour decides.
         let same_type = detection.partial || detection.brick_type == track.brick_type;
         if detection.color != track.color || !same_type {
             return None;
