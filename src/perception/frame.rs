@@ -45,9 +45,10 @@ pub const TRUNCATED_OUTLINE_NEAR_GRIPPER: f64 = 0.02;
 pub const MAX_RESTING_TILT_DEG: f64 = 20.0;
 /// Height step (m) beyond a region's outline that marks a brick standing on it.
 pub const COVER_STEP_M: f32 = 0.003;
-/// How far (px) beyond a region's outline [`occluded_outline_fraction`] looks for a brick
-/// standing on it: that brick's side face, foreshortened, rises across several pixels.
-const COVER_SEARCH_PX: i64 = 8;
+/// How far (m, at the region's depth) beyond a region's outline [`occluded_outline_fraction`]
+/// looks for a brick standing on it: that brick's side face, foreshortened, rises across
+/// several pixels (8 at 640x480 and 0.7 m, 4 at 320x240).
+const COVER_SEARCH_M: f64 = 0.009;
 /// Points of a region used by ICP at most (every k-th, in pixel order).
 const MAX_ICP_POINTS: usize = 600;
 
@@ -434,14 +435,19 @@ impl GeometricDetector {
             region,
             cloud.width,
         ) != GripperRelation::Free;
+        // Above this brick's studs: nominally a whole layer plus studs, but a brick resting on
+        // the studs of its support (not pressed down) reads a stud higher, so its own top
+        // counts.
+        let nominal = f64::from(region.layer + 1) * self.layer_m + STUD_HEIGHT_M;
+        let cover_above = nominal.max(h95) as f32 + COVER_STEP_M;
+        let reach_px = (COVER_SEARCH_M * frame.camera.fx / top_centre.z.max(0.1)).round();
         let outline = outline_flags(
             region,
             owned,
             cloud,
             heights,
-            self.layer_m,
-            STUD_HEIGHT_M,
-            h95,
+            cover_above,
+            reach_px.clamp(2.0, 16.0) as i64,
         );
         let hidden = occluded_outline_fraction(&outline);
         let truncated = between_fingers
@@ -953,17 +959,12 @@ fn outline_flags(
     owned: Owned<'_>,
     cloud: &Cloud,
     heights: &Heights,
-    layer_m: f64,
-    stud_m: f64,
-    own_top_m: f64,
+    cover_above: f32,
+    reach_px: i64,
 ) -> Vec<(u32, bool)> {
     let (w, h) = (cloud.width as i64, cloud.height as i64);
     let inside = |j: u32| owned.owner[j as usize] == owned.id;
     let mut outline = Vec::new();
-    // Above this brick's studs: nominally a whole layer plus studs, but a brick resting on
-    // the studs of its support (not pressed down) reads a stud higher, so its own top counts.
-    let nominal = f64::from(region.layer + 1) * layer_m + stud_m;
-    let cover_above = nominal.max(own_top_m) as f32 + COVER_STEP_M;
     for &i in &region.pixels {
         let (u, v) = (i64::from(i) % w, i64::from(i) / w);
         let z = cloud.points[i as usize][2];
@@ -986,7 +987,7 @@ fn outline_flags(
                 hidden = true;
             }
             // A brick standing on this one: a few pixels out, the surface is above its studs.
-            for step in 2..=COVER_SEARCH_PX {
+            for step in 2..=reach_px {
                 let (fu, fv) = (u + step * du, v + step * dv);
                 if fu < 0 || fv < 0 || fu >= w || fv >= h {
                     break;
