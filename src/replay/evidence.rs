@@ -122,9 +122,20 @@ pub struct Measure<'a> {
 impl Measure<'_> {
     /// The bricks resting in `[from, to]`, in the plate frame, named `track N`.
     pub fn realized_between(&self, from_ns: i64, to_ns: i64) -> Vec<(Brick, SeenBrick)> {
+        self.resting_in_plate_frame(from_ns, to_ns, MIN_SHARE)
+    }
+
+    /// The resting bricks seen in `[from, to]` by at least `min_share` of its frames, in the
+    /// plate frame.
+    fn resting_in_plate_frame(
+        &self,
+        from_ns: i64,
+        to_ns: i64,
+        min_share: f64,
+    ) -> Vec<(Brick, SeenBrick)> {
         let plate_from_base = self.base_from_plate.inverse();
         self.seen
-            .resting_between(from_ns, to_ns, self.catalog, MIN_SHARE)
+            .resting_between(from_ns, to_ns, self.catalog, min_share)
             .into_iter()
             .map(|s| {
                 (
@@ -170,17 +181,23 @@ impl Measure<'_> {
     /// The assembly area after `step`: the bricks seen there, and those of `before` that were
     /// not seen (a brick on them, or of their colour beside them, cuts their outline, or the arm
     /// hides them) unless a brick of their colour and footprint appeared elsewhere than where
-    /// the step released its own: those were knocked off, and are returned by name.
+    /// the step released its own (loose in the area, or anywhere outside it where none was seen
+    /// before the step): those were knocked off, and are returned by name.
     fn state_after(&self, step: usize, before: &[Brick]) -> Option<(Vec<Brick>, Vec<String>)> {
         let (from, to) = self.after_step(step)?;
         if self.seen.frames_between(from, to) == 0 {
             return None;
         }
-        let seen: Vec<Brick> = self
+        let (seen, outside): (Vec<(Brick, SeenBrick)>, Vec<(Brick, SeenBrick)>) = self
             .realized_between(from, to)
             .into_iter()
+            .partition(|(b, _)| realized::in_assembly_area(b, self.spec));
+        let seen: Vec<Brick> = seen.into_iter().map(|(b, _)| b).collect();
+        // Not the pick plate: the arm hid some of its bricks before the step.
+        let outside: Vec<Brick> = outside
+            .into_iter()
+            .filter(|(_, s)| s.region != crate::model::names::frames::PICK_PLATE)
             .map(|(b, _)| b)
-            .filter(|b| realized::in_assembly_area(b, self.spec))
             .collect();
         let release = self.release_point(step);
         let near = |a: &Brick, b: &Brick| {
@@ -188,14 +205,21 @@ impl Measure<'_> {
                 && (a.pose.translation.vector - b.pose.translation.vector).norm()
                     <= self.settings.knocked_m
         };
-        // A brick knocked off lies loose: off the lattice, or over nothing it could stand on.
+        // A brick knocked off lies loose: off the lattice, or over nothing it could stand on;
+        // or it left the area, to where no brick of its colour was seen before the step.
         let on_structure = realized::main_structure(&seen, self.spec, self.catalog);
+        let outside_before = self.seen_outside_before(step);
         let mut newcomers: Vec<&Brick> = seen
             .iter()
             .zip(&on_structure)
             .filter(|(_, on)| !**on)
             .map(|(a, _)| a)
             .filter(|a| !before.iter().any(|b| near(a, b)))
+            .chain(
+                outside
+                    .iter()
+                    .filter(|a| !outside_before.iter().any(|b| near(a, b))),
+            )
             .filter(|a| {
                 release.is_none_or(|r| (a.pose.translation.vector - r).xy().norm() > PLACE_RADIUS_M)
             })
@@ -223,6 +247,22 @@ impl Measure<'_> {
             }
         }
         Some((state, gone))
+    }
+
+    /// The bricks seen outside the assembly area, in any view, from the start to `step`'s
+    /// descent to place: one that landed there earlier was not knocked off by this step.
+    fn seen_outside_before(&self, step: usize) -> Vec<Brick> {
+        let to = self
+            .timeline
+            .transitions
+            .iter()
+            .find(|t| t.step == step && t.state == State::DescendToPlace)
+            .map_or(0, |t| t.t_ns);
+        self.resting_in_plate_frame(0, to, 0.0)
+            .into_iter()
+            .map(|(b, _)| b)
+            .filter(|b| !realized::in_assembly_area(b, self.spec))
+            .collect()
     }
 
     /// Where the grasped brick was let go, by the arm's motion: its pose relative to the TCP at
