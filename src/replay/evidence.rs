@@ -188,7 +188,7 @@ impl Measure<'_> {
         if self.seen.frames_between(from, to) == 0 {
             return None;
         }
-        let (seen, outside): (Vec<(Brick, SeenBrick)>, Vec<(Brick, SeenBrick)>) = self
+        let (seen, outside): (Vec<_>, Vec<_>) = self
             .realized_between(from, to)
             .into_iter()
             .partition(|(b, _)| realized::in_assembly_area(b, self.spec));
