@@ -186,7 +186,9 @@ pub(super) fn image_plane_fit(pts: &[Vector3<f64>]) -> Option<(Vector3<f64>, f64
 
 /// The eigenvector of `cov`'s smallest eigenvalue (nalgebra's symmetric eigen-decomposition),
 /// unit, turned so that `n · toward < 0` (towards the camera for a point at `toward`); `None`
-/// when it is not finite. The least-squares normal of [`super::plane`] and of the patches.
+/// when it is not finite. The total-least-squares normal of [`super::plane`]'s RANSAC
+/// refinement and of [`joint_normal`] (whole levels, where the noise along the rays averages
+/// out; patches use [`image_plane_fit`]).
 pub(super) fn smallest_axis(cov: &Matrix3<f64>, toward: &Vector3<f64>) -> Option<Vector3<f64>> {
     let eigen = cov.symmetric_eigen();
     let n: Vector3<f64> = eigen
