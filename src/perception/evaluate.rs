@@ -294,7 +294,8 @@ impl<'a> Evaluator<'a> {
             let name = canonical.name.clone();
             let height = canonical.height_m;
             let model = self.model(&name)?;
-            let visible = super::frame::visible_fraction(model, &camera_pose, &frame.camera, cloud);
+            let visible =
+                super::frame::depth_agreement(model, &camera_pose, &frame.camera, cloud).visible;
             let z = base_pose.rotation * Vector3::z();
             let tilt_deg = z.z.clamp(-1.0, 1.0).acos().to_degrees();
             let bottom = base_pose.translation.vector.z - height / 2.0 - plate_top;

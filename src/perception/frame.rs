@@ -97,6 +97,10 @@ pub enum Rejection {
     /// outline, and a larger type would fit what is hidden: its type is not known from this
     /// frame.
     Truncated,
+    /// At its fitted pose the camera sees through more of the model than it sees of it: the
+    /// depth puts free space where the brick would be (blurred edges between two bricks read
+    /// as a third colour, a shadow), so no brick is there.
+    SeenThrough,
 }
 
 /// A region set aside: why, and where (for the tables and the debug overlays).
@@ -506,6 +510,10 @@ impl GeometricDetector {
         }
         let order = yaw_symmetry_order(model.studs);
         let camera_pose = fold_yaw(&pose, frame.base_from_camera.as_ref(), order);
+        let agreement = depth_agreement(model, &camera_pose, frame.camera, cloud);
+        if agreement.seen_through > agreement.visible {
+            return Err(Rejection::SeenThrough);
+        }
         let mut d = self.detection(
             frame,
             cloud,
@@ -517,6 +525,7 @@ impl GeometricDetector {
             model,
             camera_pose,
             quality,
+            agreement.visible,
         );
         if d.tilt_deg > MAX_RESTING_TILT_DEG && d.gripper != GripperRelation::Held {
             return Err(Rejection::Implausible);
@@ -541,6 +550,7 @@ impl GeometricDetector {
         model: &BrickModel,
         camera_pose: Isometry3<f64>,
         fit: FitQuality,
+        visible_fraction: f64,
     ) -> Detection {
         let z_axis = camera_pose.rotation * Vector3::z();
         let tilt_deg = z_axis.dot(&heights.up).clamp(-1.0, 1.0).acos().to_degrees();
@@ -567,7 +577,7 @@ impl GeometricDetector {
             tilt_deg,
             bottom_height_m,
             fit,
-            visible_fraction: visible_fraction(model, &camera_pose, frame.camera, cloud),
+            visible_fraction,
             pixels: region.pixels.len() as u32,
             bbox: pixel_bbox(&region.pixels, cloud.width),
             gripper: gripper_relation(frame, &camera_pose, region, cloud.width),
@@ -709,14 +719,34 @@ fn fold_yaw(
     Isometry3::from_parts(camera_from_model.translation, best)
 }
 
-/// Fraction of the model's camera-facing points whose pixel shows them (depth within 6 mm).
-pub(crate) fn visible_fraction(
+/// How a recorded depth image agrees with a brick model at a pose, over the model's
+/// camera-facing points that land in the image.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct DepthAgreement {
+    /// Fraction of the facing points whose pixel shows them (depth within
+    /// [`SEEN_DEPTH_M`]).
+    pub visible: f64,
+    /// Fraction of the facing points whose pixel shows a surface more than
+    /// [`SEEN_THROUGH_DEPTH_M`] behind them: the camera looked through where the model says
+    /// a brick is. Something in front (the gripper, another brick) never counts here.
+    pub seen_through: f64,
+}
+
+/// Depth within which a model point counts as seen (a D435's noise at a metre, with room for
+/// the pose's own error).
+const SEEN_DEPTH_M: f64 = 0.006;
+/// Depth behind a model point beyond which the camera saw through it: half a layer, well
+/// outside the noise and the pose error, so that only free space counts.
+const SEEN_THROUGH_DEPTH_M: f64 = 0.010;
+
+/// The depth image against the model at `camera_from_model` (see [`DepthAgreement`]).
+pub(crate) fn depth_agreement(
     model: &BrickModel,
     camera_from_model: &Isometry3<f64>,
     camera: &PinholeCamera,
     cloud: &Cloud,
-) -> f64 {
-    let (mut facing, mut seen) = (0usize, 0usize);
+) -> DepthAgreement {
+    let (mut facing, mut seen, mut through) = (0usize, 0usize, 0usize);
     for (p, n) in model.points.iter().zip(&model.normals).step_by(3) {
         let pc = camera_from_model * Point3::from(*p);
         if (camera_from_model.rotation * n).dot(&(-pc.coords)) <= 0.0 {
@@ -730,16 +760,26 @@ pub(crate) fn visible_fraction(
             continue;
         };
         let i = v as usize * cloud.width as usize + u as usize;
-        if let Some(obs) = cloud.point(i)
-            && (obs.z - pc.z).abs() < 0.006
-        {
+        let Some(obs) = cloud.point(i) else {
+            continue;
+        };
+        let behind = obs.z - pc.z;
+        if behind.abs() < SEEN_DEPTH_M {
             seen += 1;
+        } else if behind > SEEN_THROUGH_DEPTH_M {
+            through += 1;
         }
     }
-    if facing == 0 {
-        0.0
-    } else {
-        seen as f64 / facing as f64
+    let share = |k: usize| {
+        if facing == 0 {
+            0.0
+        } else {
+            k as f64 / facing as f64
+        }
+    };
+    DepthAgreement {
+        visible: share(seen),
+        seen_through: share(through),
     }
 }
 
@@ -1107,6 +1147,49 @@ mod tests {
             0.006,
             [0.2, 0.0, 0.1, 0.0]
         ));
+    }
+
+    /// A flat surface at `depth_m` filling a 640x480 view.
+    fn flat_cloud(camera: &PinholeCamera, depth_m: f32) -> Cloud {
+        let (fx, fy) = (camera.fx as f32, camera.fy as f32);
+        let (cx, cy) = (camera.cx as f32, camera.cy as f32);
+        let points = (0..camera.height)
+            .flat_map(|v| (0..camera.width).map(move |u| (u, v)))
+            .map(|(u, v)| {
+                let (x, y) = ((u as f32 + 0.5 - cx) / fx, (v as f32 + 0.5 - cy) / fy);
+                [x * depth_m, y * depth_m, depth_m]
+            })
+            .collect();
+        Cloud {
+            width: camera.width,
+            height: camera.height,
+            points,
+        }
+    }
+
+    #[test]
+    fn depth_behind_a_fitted_brick_is_seen_through_and_depth_at_its_top_is_seen() {
+        let camera = PinholeCamera::new(640, 480, [600.0, 600.0], [320.0, 240.0]).unwrap();
+        let model = BrickModel::new(Catalog::embedded().get("brick_4x2").unwrap(), 0.016);
+        // Looking straight down on it, its top 0.6 m away.
+        let centre = 0.6 + model.size_m[2] / 2.0;
+        let pose = Isometry3::from_parts(
+            Translation3::new(0.0, 0.0, centre),
+            UnitQuaternion::from_euler_angles(std::f64::consts::PI, 0.0, 0.0),
+        );
+        let there = depth_agreement(&model, &pose, &camera, &flat_cloud(&camera, 0.6));
+        assert!(there.visible > 0.95, "{there:?}");
+        assert!(there.seen_through < 0.01, "{there:?}");
+        // The table a brick height further: nothing stands where the model says.
+        let free = depth_agreement(&model, &pose, &camera, &flat_cloud(&camera, 0.62));
+        assert!(free.seen_through > 0.95, "{free:?}");
+        assert!(free.visible < 0.01, "{free:?}");
+        // Something in front of it hides it; that is no evidence against it.
+        let hidden = depth_agreement(&model, &pose, &camera, &flat_cloud(&camera, 0.5));
+        assert!(
+            hidden.visible < 0.01 && hidden.seen_through < 0.01,
+            "{hidden:?}"
+        );
     }
 
     #[test]

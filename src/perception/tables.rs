@@ -130,6 +130,7 @@ pub fn verdict_name(r: Rejection) -> &'static str {
         Rejection::Truncated => "truncated",
         Rejection::TooLow => "too_low",
         Rejection::Implausible => "implausible",
+        Rejection::SeenThrough => "seen_through",
     }
 }
 
