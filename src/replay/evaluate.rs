@@ -5,19 +5,23 @@
 //!   to ([`Label::of_fault_mode`]). Two faults show later than the step they are drawn at, and
 //!   are scored where they first show: `accumulated_offset` at the first assembly placement from
 //!   its step on (staging moves carry no offset), and `press_topple` only where `/gt/bricks`
-//!   shows a brick knocked off (a press with nothing to knock over has no consequence). Every
-//!   step is scored by its primary label against its truth: per-mode precision, recall and F1,
-//!   a confusion matrix, and the share of clean steps labelled;
+//!   shows a brick knocked off (a press with nothing to knock over has no consequence). A step
+//!   with no fault of its own that leaves a brick in the assembly area off the main structure
+//!   by `/gt/bricks` (a placement an earlier offset carried off the lattice) has the truth
+//!   `stability_violation`, by the same test the truth's violation rate uses. Every step is
+//!   scored by its primary label against its truth: per-mode precision, recall and F1, a
+//!   confusion matrix, and the share of clean steps labelled;
 //! - **metrics**: success, execution accuracy and the stability violation rate of the final
 //!   `/gt/bricks` state, scored by the same functions as replay's ([`super::metrics`]); planning
 //!   and manipulation times of the recorded events ([`Timeline::from_events`]).
 
 use std::collections::BTreeMap;
 
+use nalgebra::Isometry3;
 use serde::Serialize;
 
 use crate::ingest::Recording;
-use crate::model::Catalog;
+use crate::model::{Catalog, TargetSpec};
 use crate::model::pose::from_position_xyzw;
 use crate::msg::{BrickStateArray, FaultLabel};
 use crate::pipeline::Pipeline;
@@ -27,7 +31,7 @@ use super::error::ReplayError;
 use super::labels::Label;
 use super::metrics::structural;
 use super::phases::{State, Timeline};
-use super::realized::Brick;
+use super::realized::{self, Brick};
 use super::run::{Replay, recorded_events};
 
 /// One step: its truth and what replay said.
@@ -224,8 +228,40 @@ impl Truth {
         })
     }
 
+    /// The bricks in the assembly area off the main structure at `t_ns` (plate frame, by
+    /// [`realized::main_structure`], the test replay's own `stability_violation` rows and the
+    /// stability violation rate use).
+    fn off_structure(&self, t_ns: i64, scene: &Scene<'_>) -> Vec<String> {
+        let bricks: Vec<Brick> = self
+            .state_at(t_ns)
+            .map_or_else(Vec::new, |s| in_plate_frame(s, &scene.plate_from_base))
+            .into_iter()
+            .filter(|b| realized::in_assembly_area(b, scene.spec))
+            .collect();
+        let main = realized::main_structure(&bricks, scene.spec, scene.catalog);
+        bricks
+            .into_iter()
+            .zip(main)
+            .filter(|(_, on)| !on)
+            .map(|(b, _)| b.name)
+            .collect()
+    }
+
+    /// Bricks that `step` leaves in the assembly area off the main structure and that were
+    /// not so before it: a placement that did not connect, or a brick it pushed off.
+    fn stranded(&self, step: usize, scene: &Scene<'_>) -> Vec<String> {
+        let Some((start, end)) = self.step_window(step) else {
+            return Vec::new();
+        };
+        let before = self.off_structure(start, scene);
+        self.off_structure(end, scene)
+            .into_iter()
+            .filter(|b| !before.contains(b))
+            .collect()
+    }
+
     /// The expected label of every step.
-    fn labels(&self, steps: &[usize]) -> BTreeMap<usize, Label> {
+    fn labels(&self, steps: &[usize], scene: &Scene<'_>) -> BTreeMap<usize, Label> {
         let mut out = BTreeMap::new();
         for f in &self.faults {
             let step = f.step as usize;
@@ -251,27 +287,49 @@ impl Truth {
                 }
             }
         }
+        // A step with no fault of its own that leaves a brick off the structure (a placement
+        // drifted off the lattice by an earlier offset, a brick pushed off) is a stability
+        // violation by the truth's own bricks, as the truth's violation rate counts it.
+        for &s in steps {
+            if !out.contains_key(&s) && !self.stranded(s, scene).is_empty() {
+                out.insert(s, Label::StabilityViolation);
+            }
+        }
         out
     }
 
     /// The final state's bricks in the plate frame.
     fn final_bricks(&self, replay: &Replay) -> Vec<Brick> {
-        let plate_from_base = replay.base_from_plate.inverse();
-        self.states.last().map_or_else(Vec::new, |(_, s)| {
-            s.bricks
-                .iter()
-                .filter_map(|b| {
-                    let pose = from_position_xyzw(b.pose.position, b.pose.orientation)?;
-                    Some(Brick {
-                        name: b.name.clone(),
-                        color: b.color.clone(),
-                        brick_type: b.brick_type.clone(),
-                        pose: plate_from_base * pose,
-                    })
-                })
-                .collect()
-        })
+        self.states
+            .last()
+            .map_or_else(Vec::new, |(_, s)| {
+                in_plate_frame(s, &replay.base_from_plate.inverse())
+            })
     }
+}
+
+/// What the truth's bricks are judged in: the plate frame and the target.
+struct Scene<'a> {
+    plate_from_base: Isometry3<f64>,
+    spec: &'a TargetSpec,
+    catalog: &'a Catalog,
+}
+
+/// A truth state's bricks in the plate frame.
+fn in_plate_frame(state: &BrickStateArray, plate_from_base: &Isometry3<f64>) -> Vec<Brick> {
+    state
+        .bricks
+        .iter()
+        .filter_map(|b| {
+            let pose = from_position_xyzw(b.pose.position, b.pose.orientation)?;
+            Some(Brick {
+                name: b.name.clone(),
+                color: b.color.clone(),
+                brick_type: b.brick_type.clone(),
+                pose: plate_from_base * pose,
+            })
+        })
+        .collect()
 }
 
 /// Scores `replay` against the truth of `rec`.
@@ -289,7 +347,12 @@ pub fn evaluate(
         }
     }
     steps.sort_unstable();
-    let expected = truth.labels(&steps);
+    let scene = Scene {
+        plate_from_base: replay.base_from_plate.inverse(),
+        spec: &replay.spec,
+        catalog,
+    };
+    let expected = truth.labels(&steps, &scene);
     let scores = steps
         .iter()
         .map(|&s| StepScore {
@@ -359,5 +422,92 @@ impl Evaluation {
         let mut s = Scores::default();
         s.add(&self.steps);
         s
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::pose::to_position_xyzw;
+    use crate::msg::duplo::{BrickState, ExecutionEvent, Pose};
+    use nalgebra::Translation3;
+
+    const SPEC: &str = "blocks:\n\
+        - {name: a, type: brick_4x2, color: red, pos: [0.0, 0.1, 0.0]}\n\
+        - {name: b, type: brick_4x2, color: blue, pos: [0.064, 0.1, 0.0]}\n";
+
+    fn state(t_ns: i64, bricks: &[(&Brick, f64)]) -> (i64, BrickStateArray) {
+        let bricks = bricks
+            .iter()
+            .map(|(b, dx)| {
+                let (position, orientation) =
+                    to_position_xyzw(&(Translation3::new(*dx, 0.0, 0.0) * b.pose));
+                BrickState {
+                    name: b.name.clone(),
+                    brick_type: b.brick_type.clone(),
+                    color: b.color.clone(),
+                    pose: Pose {
+                        position,
+                        orientation,
+                    },
+                    attached_to: BrickState::ATTACHED_ASSEMBLY.into(),
+                }
+            })
+            .collect();
+        (
+            t_ns,
+            BrickStateArray {
+                bricks,
+                ..BrickStateArray::default()
+            },
+        )
+    }
+
+    fn event(t_ns: i64, step: u32, state: &str) -> ExecutionEvent {
+        ExecutionEvent {
+            stamp_nanos: t_ns,
+            step,
+            state: state.into(),
+            attempt: 1,
+            result: "ok".into(),
+            ..ExecutionEvent::default()
+        }
+    }
+
+    /// Two clean steps, the second placing `b` `dx_m` off its target.
+    fn labels_with_b_off_by(dx_m: f64) -> BTreeMap<usize, Label> {
+        let catalog = Catalog::embedded();
+        let spec = TargetSpec::from_yaml(SPEC, catalog).unwrap();
+        let t = realized::targets(&spec);
+        let events = [
+            event(10, 0, "PREGRASP"),
+            event(20, 1, "PREGRASP"),
+            event(30, 1, "DONE"),
+        ];
+        let truth = Truth {
+            faults: Vec::new(),
+            states: vec![
+                state(0, &[]),
+                state(15, &[(&t[0], 0.0)]),
+                state(25, &[(&t[0], 0.0), (&t[1], dx_m)]),
+            ],
+            timeline: Timeline::from_events(&events, 40),
+        };
+        let scene = Scene {
+            plate_from_base: Isometry3::identity(),
+            spec: &spec,
+            catalog,
+        };
+        truth.labels(&[0, 1], &scene)
+    }
+
+    #[test]
+    fn a_clean_step_that_leaves_its_brick_off_the_lattice_is_a_stability_violation() {
+        assert!(labels_with_b_off_by(0.0).is_empty());
+        assert!(labels_with_b_off_by(0.002).is_empty());
+        assert_eq!(
+            labels_with_b_off_by(0.007).into_iter().collect::<Vec<_>>(),
+            vec![(1, Label::StabilityViolation)]
+        );
     }
 }
