@@ -1023,7 +1023,10 @@ fn outline_flags(
             }
             edge = true;
             let zn = cloud.points[j as usize][2];
-            if zn.is_finite() && zn < z - 0.015 {
+            if zn.is_finite() && zn < z - NEARER_M {
+                hidden = true;
+            }
+            if !zn.is_finite() && nearer_beyond_shadow(cloud, (u, v), (du, dv), z, reach_px) {
                 hidden = true;
             }
             // A brick standing on this one: a few pixels out, the surface is above its studs.
@@ -1045,6 +1048,40 @@ fn outline_flags(
     }
     outline
 }
+
+/// Whether the first depth reading past a band without depth, walking from `(u, v)` along
+/// `(du, dv)`, is nearer than `z` by more than [`NEARER_M`]: a stereo camera loses depth
+/// in the band beside a nearer edge that one of its two views cannot see (the band's width is
+/// the baseline times the inverse-depth step: 19 px for a hand 14 cm above a brick at 640x480
+/// and 0.55 m),
+/// so the edge of a region against such a band may be the edge of what hides it. Looks up to
+/// [`SHADOW_REACH`] times `reach_px` far.
+fn nearer_beyond_shadow(
+    cloud: &Cloud,
+    (u, v): (i64, i64),
+    (du, dv): (i64, i64),
+    z: f32,
+    reach_px: i64,
+) -> bool {
+    let (w, h) = (i64::from(cloud.width), i64::from(cloud.height));
+    for step in 1..=SHADOW_REACH * reach_px {
+        let (fu, fv) = (u + step * du, v + step * dv);
+        if fu < 0 || fv < 0 || fu >= w || fv >= h {
+            return false;
+        }
+        let zk = cloud.points[(fv * w + fu) as usize][2];
+        if zk.is_finite() {
+            return zk < z - NEARER_M;
+        }
+    }
+    false
+}
+
+/// How much nearer (m) a neighbour must be to hide a region's edge.
+const NEARER_M: f32 = 0.015;
+/// How far past a band without depth [`nearer_beyond_shadow`] looks, in multiples of the
+/// cover search's reach (10 px at 640x480 and 0.55 m: 30 px, the band of a step of 0.2 m).
+const SHADOW_REACH: i64 = 3;
 
 /// Share of a side's outline that must be hidden for the brick to go on under what hides it.
 pub const SIDE_HIDDEN: f64 = 0.3;
@@ -1190,6 +1227,27 @@ mod tests {
             hidden.visible < 0.01 && hidden.seen_through < 0.01,
             "{hidden:?}"
         );
+    }
+
+    #[test]
+    fn an_edge_against_a_band_without_depth_is_hidden_only_by_something_nearer_past_it() {
+        let camera = PinholeCamera::new(64, 4, [600.0, 600.0], [32.0, 2.0]).unwrap();
+        let row = |beyond: f32, band: usize| {
+            let mut cloud = flat_cloud(&camera, 0.54);
+            for u in 11..11 + band {
+                cloud.points[u][2] = f32::NAN;
+            }
+            for u in 11 + band..64 {
+                cloud.points[u][2] = beyond;
+            }
+            nearer_beyond_shadow(&cloud, (10, 0), (1, 0), 0.54, 10)
+        };
+        // A hand 14 cm nearer, past the 19 px its stereo shadow spans.
+        assert!(row(0.40, 19));
+        // The same surface past a hole: nothing hides the edge.
+        assert!(!row(0.54, 19));
+        // Past the reach, nothing is claimed.
+        assert!(!row(0.40, 31));
     }
 
     #[test]

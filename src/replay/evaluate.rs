@@ -21,8 +21,8 @@ use nalgebra::Isometry3;
 use serde::Serialize;
 
 use crate::ingest::Recording;
-use crate::model::{Catalog, TargetSpec};
 use crate::model::pose::from_position_xyzw;
+use crate::model::{Catalog, TargetSpec};
 use crate::msg::{BrickStateArray, FaultLabel};
 use crate::pipeline::Pipeline;
 use crate::sync::typed_series;
@@ -300,11 +300,9 @@ impl Truth {
 
     /// The final state's bricks in the plate frame.
     fn final_bricks(&self, replay: &Replay) -> Vec<Brick> {
-        self.states
-            .last()
-            .map_or_else(Vec::new, |(_, s)| {
-                in_plate_frame(s, &replay.base_from_plate.inverse())
-            })
+        self.states.last().map_or_else(Vec::new, |(_, s)| {
+            in_plate_frame(s, &replay.base_from_plate.inverse())
+        })
     }
 }
 
