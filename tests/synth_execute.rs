@@ -276,6 +276,27 @@ fn press_topple_knocks_bricks_off_the_structure() {
 }
 
 #[test]
+fn a_press_never_knocks_away_what_it_presses_onto() {
+    // Two bricks on the plate, a third pressed onto the second: a press that may knock two
+    // bricks knocks the first, never the one under the press (it would leave the pressed
+    // brick on nothing).
+    let text = "blocks:\n\
+        - {name: a, type: brick_2x2, color: green, pos: [-0.032, 0.18, 0], rotation: [0, 0, 90]}\n\
+        - {name: b, type: brick_2x2, color: yellow, pos: [0.032, 0.18, 0]}\n\
+        - {name: c, type: brick_2x2, color: yellow, pos: [0.032, 0.18, 0.0192], rotation: [0, 0, 90]}\n";
+    let spec = TargetSpec::from_yaml(text, Catalog::embedded()).unwrap();
+    let mut c = RunConfig::new(spec, text.into(), "press".into());
+    c.faults = vec![Fault::parse("press_topple@2:2").unwrap()];
+    let s = simulate(&c).unwrap();
+    let last = s.timeline.frames.last().unwrap();
+    let attached: Vec<Attached> = last.bricks.iter().map(|b| b.attached).collect();
+    assert_eq!(
+        attached,
+        [Attached::Loose, Attached::Assembly, Attached::Assembly]
+    );
+}
+
+#[test]
 fn accumulated_offset_grows_step_by_step() {
     let clean = with_faults(&[]);
     let s = with_faults(&["accumulated_offset@5:0.002"]);

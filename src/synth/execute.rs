@@ -885,7 +885,8 @@ impl<'a> Exec<'a> {
     }
 
     /// The press knocks up to `count` of the placed bricks (latest first, never one that
-    /// carries another) off the structure: they land flat beside it.
+    /// carries another, nor one under the bricks being pressed, `keep`: the press holds it
+    /// down) off the structure: they land flat beside it.
     fn topple(&mut self, count: usize, placed: &[usize], keep: &[usize]) -> usize {
         let assembly: Vec<usize> = placed
             .iter()
@@ -904,10 +905,10 @@ impl<'a> Exec<'a> {
                 break;
             }
             let pos = self.world[b].base_from_body.translation.vector;
-            let covered = assembly.iter().any(|&o| {
+            let covered = assembly.iter().chain(keep).any(|&o| {
                 let q = self.world[o].base_from_body.translation.vector;
                 o != b
-                    && self.world[o].attached == Attached::Assembly
+                    && (self.world[o].attached == Attached::Assembly || keep.contains(&o))
                     && q.z > pos.z + 0.01
                     && (q - pos).xy().norm() < 0.05
             });
