@@ -1,8 +1,9 @@
 //! `duplo-batch replay` end to end on the fixture recordings: the five tables against their
 //! schema files (read back by pyarrow), phases inferred without `/assembly/event` against the
 //! recorded events, a copy without `/gt/*`, events or the generator's verdicts (written by the
-//! `mcap` package) replayed, the fixtures' injected faults against replay's labels, and the exact
-//! message of each broken input.
+//! `mcap` package) replayed, the same recording as a ROS 1 and a ROS 2 bag (written by rosbags'
+//! converter) replayed to the same result, the fixtures' injected faults against replay's labels,
+//! and the exact message of each broken input.
 
 mod common;
 
@@ -425,4 +426,55 @@ fn without_the_camera_replay_still_gives_steps_phases_and_times_and_says_what_is
     // The empty closure is still seen, but without a view of the bricks its cause is unknown.
     assert_eq!(v["steps"][1]["labels"], serde_json::json!(["unknown"]));
     assert_eq!(v["success"], false);
+}
+
+#[test]
+fn the_same_run_as_a_ros1_bag_and_a_ros2_bag_written_by_rosbags_replays_to_the_same_result() {
+    let dir = tempfile::tempdir().unwrap();
+    let name = "tier3-ur5-tilt-insertion";
+    let bags: BTreeMap<String, Value> = peer_json(
+        "rosbags, mcap",
+        "peers/mcap_to_bags.py",
+        &[fixture(name).as_str(), dir.path().to_str().unwrap()],
+    );
+    // A bag has no attachments and no metadata: the spec and the robot's pipeline are given.
+    let spec = dir.path().join("target.yaml");
+    let pipeline = format!(
+        "{}/pipelines/ur5-realsense.yaml",
+        env!("CARGO_MANIFEST_DIR")
+    );
+    let given = [
+        "--spec",
+        spec.to_str().unwrap(),
+        "--pipeline",
+        pipeline.as_str(),
+    ];
+    let mcap = replay_json(&fixture(name), &dir.path().join("mcap"), &given);
+    assert_eq!(
+        mcap["steps"][3]["labels"],
+        serde_json::json!(["incomplete_insertion"])
+    );
+    let without_source = |mut v: Value| {
+        let o = v.as_object_mut().unwrap();
+        // The run id hashes the file; the tier is read from the MCAP's metadata.
+        o.remove("run_id");
+        o.remove("tier");
+        v
+    };
+    let mcap_tables = tables(&dir.path().join("mcap"));
+    for (bag, what) in &bags {
+        assert_eq!(what["messages"], 12277, "{bag}: {what}");
+        let path = what["path"].as_str().unwrap();
+        let out = dir.path().join(format!("out-{bag}"));
+        let got = replay_json(path, &out, &given);
+        assert_eq!(
+            without_source(got),
+            without_source(mcap.clone()),
+            "{bag} replays differently"
+        );
+        let t = tables(&out);
+        for (table, key) in [("steps", "outcomes"), ("failures", "labels")] {
+            assert_eq!(t[table][key], mcap_tables[table][key], "{bag}: {table}");
+        }
+    }
 }
