@@ -188,16 +188,19 @@ impl Measure<'_> {
         if self.seen.frames_between(from, to) == 0 {
             return None;
         }
-        let (seen, outside): (Vec<_>, Vec<_>) = self
+        let seen: Vec<Brick> = self
             .realized_between(from, to)
             .into_iter()
-            .partition(|(b, _)| realized::in_assembly_area(b, self.spec));
-        let seen: Vec<Brick> = seen.into_iter().map(|(b, _)| b).collect();
-        // Not the pick plate: the arm hid some of its bricks before the step.
-        let outside: Vec<Brick> = outside
-            .into_iter()
-            .filter(|(_, s)| s.region != crate::model::names::frames::PICK_PLATE)
             .map(|(b, _)| b)
+            .filter(|b| realized::in_assembly_area(b, self.spec))
+            .collect();
+        // A brick knocked out of the area lands during the press, and the arm may hide it
+        // again once it lets go: any view from the descent on counts.
+        let outside: Vec<Brick> = self
+            .resting_in_plate_frame(self.descent_to_place(step), to, 0.0)
+            .into_iter()
+            .map(|(b, _)| b)
+            .filter(|b| !realized::in_assembly_area(b, self.spec))
             .collect();
         let release = self.release_point(step);
         let near = |a: &Brick, b: &Brick| {
@@ -249,16 +252,19 @@ impl Measure<'_> {
         Some((state, gone))
     }
 
-    /// The bricks seen outside the assembly area, in any view, from the start to `step`'s
-    /// descent to place: one that landed there earlier was not knocked off by this step.
-    fn seen_outside_before(&self, step: usize) -> Vec<Brick> {
-        let to = self
-            .timeline
+    /// When `step` first descends to place (0 when it never does).
+    fn descent_to_place(&self, step: usize) -> i64 {
+        self.timeline
             .transitions
             .iter()
             .find(|t| t.step == step && t.state == State::DescendToPlace)
-            .map_or(0, |t| t.t_ns);
-        self.resting_in_plate_frame(0, to, 0.0)
+            .map_or(0, |t| t.t_ns)
+    }
+
+    /// The bricks seen outside the assembly area, in any view, from the start to `step`'s
+    /// descent to place: one that landed there earlier was not knocked off by this step.
+    fn seen_outside_before(&self, step: usize) -> Vec<Brick> {
+        self.resting_in_plate_frame(0, self.descent_to_place(step), 0.0)
             .into_iter()
             .map(|(b, _)| b)
             .filter(|b| !realized::in_assembly_area(b, self.spec))
