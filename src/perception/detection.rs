@@ -76,10 +76,11 @@ pub struct Detection {
     /// Pixel bounding box `[u_min, v_min, u_max, v_max]` (inclusive).
     pub bbox: [u32; 4],
     pub gripper: GripperRelation,
-    /// Only part of the brick is seen (between the fingers, or beside the gripper or the arm,
-    /// which hide some of it): its type is not known from this frame and `brick_type` is
-    /// empty until a track names it; the pose is that of the part seen (ICP against the type
-    /// the visible part fits).
+    /// Only part of the brick is seen (between the fingers; beside the gripper, the arm, or a
+    /// brick standing on or beside it, which hide some of it, so that a larger type would fit
+    /// what is hidden): its type is not known from this frame and `brick_type` is empty until a
+    /// track names it; the pose is that of the part seen (ICP against the type the visible
+    /// part fits).
     pub partial: bool,
     /// Region it stands in: `assembly_plate`, `pick_plate` or `table` (from the plates' TF
     /// frames), empty when the base frame is unknown.

@@ -93,10 +93,6 @@ pub enum Rejection {
     /// It lies inside the gripper's palm and flange (a white hand's top face looks like a
     /// white brick's): it is the robot.
     OnGripper,
-    /// Something in front of it (the gripper, another brick) or the image border cuts its
-    /// outline, and a larger type would fit what is hidden: its type is not known from this
-    /// frame.
-    Truncated,
     /// At its fitted pose the camera sees through more of the model than it sees of it: the
     /// depth puts free space where the brick would be (blurred edges between two bricks read
     /// as a third colour, a shadow), so no brick is there.
@@ -477,12 +473,10 @@ impl GeometricDetector {
                 hidden_by_side(&outline, cloud, &obb, &e1, &e2),
             )
         };
-        // Partly hidden by the gripper or the arm: reported as a partial view, of its colour,
-        // the hidden part keeping its type. Hidden by anything else, it is set aside.
+        // Partly hidden (by the gripper, the arm, a brick on it or beside it, the image
+        // border) so that a larger type would fit what is hidden: a partial view, of its
+        // colour, the hidden part keeping its type (its track names it).
         let partial = truncated && larger;
-        if partial && !near_gripper {
-            return Err(Rejection::Truncated);
-        }
         let color = self.colors[usize::from(region.class)].clone();
         if !fit.brick_type.allows_color(&color) {
             return Err(Rejection::ColorNotInType);

@@ -127,7 +127,6 @@ pub fn verdict_name(r: Rejection) -> &'static str {
         Rejection::OnGripper => "on_gripper",
         Rejection::ColorNotInType => "color_not_in_type",
         Rejection::PoorFit => "poor_fit",
-        Rejection::Truncated => "truncated",
         Rejection::TooLow => "too_low",
         Rejection::Implausible => "implausible",
         Rejection::SeenThrough => "seen_through",
