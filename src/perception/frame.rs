@@ -870,13 +870,18 @@ struct PlateExtent {
 /// How far (m) outside a plate's seen extent its anchor may be and the plate still be that
 /// anchor's (an origin at the plate's corner lies on its edge).
 const PLATE_ORIGIN_MARGIN_M: f64 = 0.02;
+/// How far (m) outside the seen part of a plate its anchor may be when no seen part holds it:
+/// the rest of the plate lies out of view, and a Duplo base plate is 38 cm across.
+const PLATE_REACH_M: f64 = 0.4;
 /// How far (m) outside a plate's seen extent a brick may stand and still be on it (its
 /// footprint's edge hides the plate under it).
 const ON_PLATE_MARGIN_M: f64 = 0.02;
 
 /// The plates of the frame: connected pixels on a support plane above the lowest (a plate
 /// top). Each is named by the plate whose anchor (a point known to be on it) lies within its
-/// extent, measured in that plate's frame, the assembly plate's first; one name per plate.
+/// extent, measured in that plate's frame, the assembly plate's first; a plate whose anchor no
+/// seen part holds (out of view) by the nearest part left within [`PLATE_REACH_M`]; one name
+/// per plate.
 fn plate_extents(
     cloud: &Cloud,
     heights: &Heights,
@@ -909,39 +914,62 @@ fn plate_extents(
                     .collect()
             })
             .collect();
-    let mut taken = vec![false; comps.len()];
-    let mut out = Vec::new();
-    for (name, base_from_plate) in plates {
-        let Some((_, anchor)) = anchors.iter().find(|(n, _)| n == name) else {
-            continue;
-        };
-        let plate_from_base = base_from_plate.inverse();
-        let a = plate_from_base * Point3::from(*anchor);
-        let found = comps.iter().enumerate().find_map(|(k, pts)| {
-            if taken[k] {
-                return None;
-            }
-            let local: Vec<Vector3<f64>> = pts
+    // Each plate's seen extent in its own frame, and how far its anchor lies outside it.
+    let fits: Vec<Vec<([f64; 4], f64)>> = plates
+        .iter()
+        .map(|(name, base_from_plate)| {
+            let anchor = anchors.iter().find(|(n, _)| n == name).map(|(_, a)| *a);
+            let plate_from_base = base_from_plate.inverse();
+            comps
                 .iter()
-                .map(|p| (plate_from_base * Point3::from(*p)).coords)
-                .collect();
-            let e = extent_of(&local);
-            let m = PLATE_ORIGIN_MARGIN_M;
-            let inside = a.x >= e[0] - m && a.y >= e[1] - m && a.x <= e[2] + m && a.y <= e[3] + m;
-            inside.then_some((k, e))
-        });
-        if let Some((k, extent)) = found {
-            taken[k] = true;
-            out.push(PlateExtent {
-                name: name.clone(),
-                plate_from_base,
-                extent,
-            });
+                .map(|pts| {
+                    let local: Vec<Vector3<f64>> = pts
+                        .iter()
+                        .map(|p| (plate_from_base * Point3::from(*p)).coords)
+                        .collect();
+                    let e = extent_of(&local);
+                    let gap = anchor.map_or(f64::INFINITY, |a| {
+                        let a = plate_from_base * Point3::from(a);
+                        let dx = (e[0] - a.x).max(a.x - e[2]).max(0.0);
+                        let dy = (e[1] - a.y).max(a.y - e[3]).max(0.0);
+                        dx.hypot(dy)
+                    });
+                    (e, gap)
+                })
+                .collect()
+        })
+        .collect();
+    // First the plates whose anchor lies on a seen part; then a plate whose anchor is out of
+    // view (a camera that sees only part of it) takes the nearest part left, within a plate.
+    let mut taken = vec![false; comps.len()];
+    let mut chosen: Vec<Option<usize>> = vec![None; plates.len()];
+    for reach in [PLATE_ORIGIN_MARGIN_M, PLATE_REACH_M] {
+        for (i, fit) in fits.iter().enumerate() {
+            if chosen[i].is_some() {
+                continue;
+            }
+            let best = (0..comps.len())
+                .filter(|&k| !taken[k] && fit[k].1 <= reach)
+                .min_by(|&a, &b| fit[a].1.total_cmp(&fit[b].1));
+            if let Some(k) = best {
+                taken[k] = true;
+                chosen[i] = Some(k);
+            }
         }
     }
-    out
+    plates
+        .iter()
+        .zip(&fits)
+        .zip(chosen)
+        .filter_map(|(((name, base_from_plate), fit), k)| {
+            Some(PlateExtent {
+                name: name.clone(),
+                plate_from_base: base_from_plate.inverse(),
+                extent: fit[k?].0,
+            })
+        })
+        .collect()
 }
-
 fn extent_of(points: &[Vector3<f64>]) -> [f64; 4] {
     let mut e = [
         f64::INFINITY,
