@@ -12,6 +12,7 @@
 
 use kiddo::{ImmutableKdTree, SquaredEuclidean};
 use nalgebra::Vector3;
+use rayon::prelude::*;
 
 use crate::model::catalog::BrickType;
 use crate::synth::scene::{STUD_HEIGHT_M, STUD_RADIUS_M};
@@ -154,20 +155,26 @@ fn closest_point_table(points: &[Vector3<f64>], lo: Vector3<f64>, dims: [usize; 
     let entries: Vec<[f64; 3]> = points.iter().map(|p| [p.x, p.y, p.z]).collect();
     let tree: ImmutableKdTree<f64, 3> = ImmutableKdTree::new_from_slice(&entries)
         .expect("a brick model has points (at least its top face)");
-    let mut table = Vec::with_capacity(dims[0] * dims[1] * dims[2]);
-    for i in 0..dims[0] {
-        for j in 0..dims[1] {
-            for k in 0..dims[2] {
-                let c = lo + Vector3::new(i as f64, j as f64, k as f64) * CELL_M;
-                let nearest = tree
-                    .query(&[c.x, c.y, c.z])
-                    .nearest_one::<SquaredEuclidean<f64>>()
-                    .execute();
-                table.push(nearest.item);
+    // A slab of cells per x index, on the rayon pool: a 4x2's table is 147 000 queries, which
+    // every run that perceives (replay, perceive, dataset) pays before its first frame.
+    let slabs: Vec<Vec<u32>> = (0..dims[0])
+        .into_par_iter()
+        .map(|i| {
+            let mut slab = Vec::with_capacity(dims[1] * dims[2]);
+            for j in 0..dims[1] {
+                for k in 0..dims[2] {
+                    let c = lo + Vector3::new(i as f64, j as f64, k as f64) * CELL_M;
+                    let nearest = tree
+                        .query(&[c.x, c.y, c.z])
+                        .nearest_one::<SquaredEuclidean<f64>>()
+                        .execute();
+                    slab.push(nearest.item);
+                }
             }
-        }
-    }
-    table
+            slab
+        })
+        .collect();
+    slabs.concat()
 }
 
 #[cfg(test)]
