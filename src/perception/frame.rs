@@ -970,6 +970,7 @@ fn plate_extents(
         })
         .collect()
 }
+
 fn extent_of(points: &[Vector3<f64>]) -> [f64; 4] {
     let mut e = [
         f64::INFINITY,
@@ -1072,12 +1073,11 @@ fn outline_flags(
 }
 
 /// Whether the first depth reading past a band without depth, walking from `(u, v)` along
-/// `(du, dv)`, is nearer than `z` by more than [`NEARER_M`]: a stereo camera loses depth
-/// in the band beside a nearer edge that one of its two views cannot see (the band's width is
-/// the baseline times the inverse-depth step: 19 px for a hand 14 cm above a brick at 640x480
-/// and 0.55 m),
-/// so the edge of a region against such a band may be the edge of what hides it. Looks up to
-/// [`SHADOW_REACH`] times `reach_px` far.
+/// `(du, dv)`, is nearer than `z` by more than [`NEARER_M`]: a stereo camera loses depth in the
+/// band beside a nearer edge that one of its two views cannot see (the band's width is the
+/// baseline times the inverse-depth step: 19 px for a hand 14 cm above a brick at 640x480 and
+/// 0.55 m), so the edge of a region against such a band may be the edge of what hides it.
+/// Looks up to [`SHADOW_REACH`] times `reach_px` far.
 fn nearer_beyond_shadow(
     cloud: &Cloud,
     (u, v): (i64, i64),

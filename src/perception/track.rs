@@ -301,7 +301,8 @@ impl Tracker {
             };
             ids[i] = Some(self.tracks[index].id);
             if detections[i].partial && detections[i].gripper != GripperRelation::Held {
-                // Partly hidden by the arm: seen, but its pose is the part's, not the brick's.
+                // Partly hidden (by the arm, another brick): seen, but its pose is the part's,
+                // not the brick's.
                 self.tracks[index].last_seen_ns = stamp_ns;
                 continue;
             }

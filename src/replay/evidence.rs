@@ -196,12 +196,7 @@ impl Measure<'_> {
             .collect();
         // A brick knocked out of the area lands during the press, and the arm may hide it
         // again once it lets go: any view from the descent on counts.
-        let outside: Vec<Brick> = self
-            .resting_in_plate_frame(self.descent_to_place(step), to, 0.0)
-            .into_iter()
-            .map(|(b, _)| b)
-            .filter(|b| !realized::in_assembly_area(b, self.spec))
-            .collect();
+        let outside = self.resting_outside(self.descent_to_place(step), to);
         let release = self.release_point(step);
         let near = |a: &Brick, b: &Brick| {
             a.color == b.color
@@ -211,7 +206,8 @@ impl Measure<'_> {
         // A brick knocked off lies loose: off the lattice, or over nothing it could stand on;
         // or it left the area, to where no brick of its colour was seen before the step.
         let on_structure = realized::main_structure(&seen, self.spec, self.catalog);
-        let outside_before = self.seen_outside_before(step);
+        // One that landed outside before the step was not knocked off by it.
+        let outside_before = self.resting_outside(0, self.descent_to_place(step));
         let mut newcomers: Vec<&Brick> = seen
             .iter()
             .zip(&on_structure)
@@ -261,10 +257,9 @@ impl Measure<'_> {
             .map_or(0, |t| t.t_ns)
     }
 
-    /// The bricks seen outside the assembly area, in any view, from the start to `step`'s
-    /// descent to place: one that landed there earlier was not knocked off by this step.
-    fn seen_outside_before(&self, step: usize) -> Vec<Brick> {
-        self.resting_in_plate_frame(0, self.descent_to_place(step), 0.0)
+    /// The bricks resting outside the assembly area in any view of `[from, to]`.
+    fn resting_outside(&self, from_ns: i64, to_ns: i64) -> Vec<Brick> {
+        self.resting_in_plate_frame(from_ns, to_ns, 0.0)
             .into_iter()
             .map(|(b, _)| b)
             .filter(|b| !realized::in_assembly_area(b, self.spec))
