@@ -494,14 +494,6 @@ impl GeometricDetector {
         if quality.inlier_fraction < 0.5 {
             return Err(Rejection::PoorFit);
         }
-        if let Some(cases) = trace {
-            cases.push(IcpCase {
-                model: ti,
-                scene,
-                start,
-                pose,
-            });
-        }
         let order = yaw_symmetry_order(model.studs);
         let camera_pose = fold_yaw(&pose, frame.base_from_camera.as_ref(), order);
         let agreement = depth_agreement(model, &camera_pose, frame.camera, cloud);
@@ -527,6 +519,15 @@ impl GeometricDetector {
         if partial {
             d.partial = true;
             d.brick_type.clear();
+        }
+        // Only a kept detection's case, so that the cases stay one per detection, in order.
+        if let Some(cases) = trace {
+            cases.push(IcpCase {
+                model: ti,
+                scene,
+                start,
+                pose,
+            });
         }
         Ok(d)
     }
@@ -630,6 +631,7 @@ pub fn register(
         &IcpOptions {
             inlier_m: 0.008,
             max_iterations: 10,
+            ..IcpOptions::default()
         },
     )
     .0;

@@ -73,15 +73,16 @@ impl BrickModel {
     /// cell diagonal of exact); `None` outside the table.
     #[inline]
     pub fn nearest(&self, p: &Vector3<f64>) -> Option<usize> {
-        let q = (p - self.lo) / CELL_M;
+        // The nearest cell centre: `q + 0.5` truncated (a plain conversion, where `round` is a
+        // library call on baseline x86-64), for `q + 0.5` in [0, dims).
+        let q = (p - self.lo) * (1.0 / CELL_M) + Vector3::repeat(0.5);
         let idx = [q.x, q.y, q.z];
         let mut cell = [0usize; 3];
         for k in 0..3 {
-            let c = idx[k].round();
-            if !(c >= 0.0 && (c as usize) < self.dims[k]) {
+            if !(idx[k] >= 0.0 && idx[k] < self.dims[k] as f64) {
                 return None;
             }
-            cell[k] = c as usize;
+            cell[k] = idx[k] as usize;
         }
         let i = (cell[0] * self.dims[1] + cell[1]) * self.dims[2] + cell[2];
         Some(self.nearest[i] as usize)
