@@ -10,7 +10,8 @@
 //! of different colours, and a brick in front of the arm, come apart. A region of one colour
 //! that holds bricks stacked on each other is split by height ([`split_layers`]): its top face
 //! stands at a whole number of layers (plus studs) above the support, and what lies more than a
-//! layer below that top is another brick under it.
+//! layer below that top is another brick under it, as are the parts above that floor apart from
+//! the top brick's face (studs of the brick under it that depth noise reads high).
 //!
 //! Heights, not surface normals, decide what is a top face: a depth camera's millimetre steps
 //! make a normal from neighbouring pixels too noisy at a brick's scale (a 1 mm step over the
@@ -411,13 +412,14 @@ pub fn split_layers(
                 mine.push(i)
             }
         }
-        let top = mine
-            .iter()
-            .map(|&i| {
-                let h = f64::from(heights.h[i as usize]);
-                h >= face - TOP_BELOW_M && h <= face + TOP_ABOVE_M
-            })
-            .collect();
+        let is_top = |i: u32| {
+            let h = f64::from(heights.h[i as usize]);
+            h >= face - TOP_BELOW_M && h <= face + TOP_ABOVE_M
+        };
+        if layer > 0 {
+            (mine, below) = strays_below(mine, below, cloud.width as usize, is_top);
+        }
+        let top = mine.iter().map(|&i| is_top(i)).collect();
         out.push(Region {
             layer,
             top,
@@ -439,9 +441,64 @@ pub fn split_layers(
     out
 }
 
+/// `mine` (pixel indices, ascending, in rows of `width`) without its parts that hold no pixel of
+/// its top face, those moved to `below`: the
+/// studs of the brick underneath that depth noise lifts over the floor, left apart from the
+/// brick above by its side's lowest band (below the floor). Kept, they would widen the brick's
+/// box past every catalog type.
+fn strays_below(
+    mine: Vec<u32>,
+    mut below: Vec<u32>,
+    width: usize,
+    is_top: impl Fn(u32) -> bool,
+) -> (Vec<u32>, Vec<u32>) {
+    let height = mine.last().map_or(0, |&i| i as usize / width + 1);
+    let parts = components_within(width, height, &mine);
+    if parts.len() < 2 {
+        return (mine, below);
+    }
+    let mut kept = Vec::with_capacity(mine.len());
+    for part in parts {
+        if part.iter().any(|&i| is_top(i)) {
+            kept.extend(part);
+        } else {
+            below.extend(part);
+        }
+    }
+    kept.sort_unstable();
+    below.sort_unstable();
+    (kept, below)
+}
+
 #[cfg(test)]
 mod tests {
-    use super::layer_of_top;
+    use super::{layer_of_top, strays_below};
+
+    #[test]
+    fn stud_tops_of_the_brick_below_read_over_the_floor_go_back_to_it() {
+        // 10 px wide rows: the brick above is columns 0-3 of rows 0-3 with its top face in
+        // rows 0-2; a patch apart from it (columns 7-8, rows 5-6) read over the floor holds no
+        // top-face pixel; the brick below is row 9.
+        let px = |u: u32, v: u32| v * 10 + u;
+        let above: Vec<u32> = (0..4).flat_map(|v| (0..4).map(move |u| px(u, v))).collect();
+        let patch = vec![px(7, 5), px(8, 5), px(7, 6), px(8, 6)];
+        let mut mine = [above.clone(), patch.clone()].concat();
+        mine.sort_unstable();
+        let below: Vec<u32> = (0..10).map(|u| px(u, 9)).collect();
+        let (kept, under) = strays_below(mine, below.clone(), 10, |i| i < px(0, 3));
+        assert_eq!(kept, above);
+        let mut expected = [patch, below].concat();
+        expected.sort_unstable();
+        assert_eq!(under, expected);
+    }
+
+    #[test]
+    fn a_brick_cut_in_two_keeps_both_parts_that_show_its_top() {
+        // Columns 0-1 and 4-5 of rows 0-1 (something in front hides columns 2-3), top faces all.
+        let mine: Vec<u32> = [0, 1, 4, 5, 10, 11, 14, 15].to_vec();
+        let (kept, under) = strays_below(mine.clone(), Vec::new(), 10, |_| true);
+        assert_eq!((kept, under), (mine, Vec::new()));
+    }
 
     const LAYER: f64 = 0.0192;
     const STUD: f64 = 0.0045;
