@@ -15,6 +15,7 @@ use super::model::BrickModel;
 use super::plane::{DepthRange, PlaneOptions, fit_planes, support_planes};
 use super::segment::{
     Cloud, Heights, Region, SegmentOptions, classify_brick_pixels, segment, split_layers,
+    without_streaks,
 };
 use super::shape::{OrientedBox, canonical_types, fit_type, min_area_rect};
 use crate::model::camera::PinholeCamera;
@@ -413,7 +414,19 @@ impl GeometricDetector {
         }
         let normal = fit_normal(&top, &heights.up);
         let (e1, e2) = plane_basis(&normal);
-        let flat: Vec<[f64; 2]> = pts.iter().map(|p| [p.dot(&e1), p.dot(&e2)]).collect();
+        // The box of the region without its streaks (mixed pixels along a neighbour's edge
+        // would stretch it past every type), or of all of it where that leaves too little.
+        let core = without_streaks(&region.pixels, cloud.width as usize);
+        let boxed = if core.len() >= 8 {
+            &core
+        } else {
+            &region.pixels
+        };
+        let flat: Vec<[f64; 2]> = boxed
+            .iter()
+            .filter_map(|&i| cloud.point(i as usize))
+            .map(|p| [p.dot(&e1), p.dot(&e2)])
+            .collect();
         let obb = min_area_rect(&flat).ok_or(Rejection::NoCatalogType)?;
         let type_refs: Vec<&BrickType> = self.types.iter().collect();
         let fit = fit_type(

@@ -323,6 +323,77 @@ pub fn components(
     out
 }
 
+/// Pixels in a streak: at least this many pixels under 3 px across, joined.
+pub const STREAK_MIN_PIXELS: usize = 8;
+
+/// The set `pixels` (ascending indices, rows of `width`) without its streaks: the parts under
+/// 3 px across that no 3x3 square inside the set covers (what a morphological opening drops)
+/// and that join into at least [`STREAK_MIN_PIXELS`] pixels, as mixed pixels along a
+/// neighbour's edge do. The few pixels of a jagged edge or a corner stay, so the set keeps its
+/// size. Ascending.
+pub fn without_streaks(pixels: &[u32], width: usize) -> Vec<u32> {
+    let core = opened(pixels, width);
+    if core.len() == pixels.len() {
+        return core;
+    }
+    let thin: Vec<u32> = pixels
+        .iter()
+        .copied()
+        .filter(|i| core.binary_search(i).is_err())
+        .collect();
+    let height = pixels.last().map_or(0, |&i| i as usize / width + 1);
+    let mut kept = core;
+    for part in components_within(width, height, &thin) {
+        if part.len() < STREAK_MIN_PIXELS {
+            kept.extend(part);
+        }
+    }
+    kept.sort_unstable();
+    kept
+}
+
+/// The pixels of the set `pixels` (ascending indices, rows of `width`) that some 3x3 square
+/// wholly inside the set covers (a morphological opening). Ascending.
+fn opened(pixels: &[u32], width: usize) -> Vec<u32> {
+    let (Some(&first), Some(&last)) = (pixels.first(), pixels.last()) else {
+        return Vec::new();
+    };
+    let (v0, v1) = (first as usize / width, last as usize / width);
+    let (u0, u1) = pixels.iter().fold((usize::MAX, 0), |(lo, hi), &i| {
+        let u = i as usize % width;
+        (lo.min(u), hi.max(u))
+    });
+    let (w, h) = (u1 - u0 + 1, v1 - v0 + 1);
+    let local = |i: u32| (i as usize % width - u0, i as usize / width - v0);
+    let mut inside = vec![false; w * h];
+    for &i in pixels {
+        let (u, v) = local(i);
+        inside[v * w + u] = true;
+    }
+    let square_at = |u: usize, v: usize| {
+        u >= 1
+            && v >= 1
+            && u + 1 < w
+            && v + 1 < h
+            && (v - 1..=v + 1).all(|y| (u - 1..=u + 1).all(|x| inside[y * w + x]))
+    };
+    let mut centre = vec![false; w * h];
+    for v in 0..h {
+        for u in 0..w {
+            centre[v * w + u] = square_at(u, v);
+        }
+    }
+    pixels
+        .iter()
+        .copied()
+        .filter(|&i| {
+            let (u, v) = local(i);
+            (v.saturating_sub(1)..=(v + 1).min(h - 1))
+                .any(|y| (u.saturating_sub(1)..=(u + 1).min(w - 1)).any(|x| centre[y * w + x]))
+        })
+        .collect()
+}
+
 /// The connected components (4-neighbour) of the pixel set `pixels` (ascending indices), each
 /// ascending; the work is in the set's size, not the image's.
 pub fn components_within(width: usize, height: usize, pixels: &[u32]) -> Vec<Vec<u32>> {
@@ -473,6 +544,37 @@ fn strays_below(
 #[cfg(test)]
 mod tests {
     use super::{layer_of_top, strays_below};
+
+    /// A 5x4 block at columns 1-5, rows 1-4 of 16 px rows, a 1 px streak from its corner along
+    /// row 0 to column `streak_end`, and a lone pixel; the block, and the whole set.
+    fn block_with_streak(streak_end: u32) -> (Vec<u32>, Vec<u32>) {
+        let px = |u: u32, v: u32| v * 16 + u;
+        let block: Vec<u32> = (1..5).flat_map(|v| (1..6).map(move |u| px(u, v))).collect();
+        let mut set = block.clone();
+        set.extend((5..=streak_end).map(|u| px(u, 0)));
+        set.push(px(9, 3));
+        set.sort_unstable();
+        (block, set)
+    }
+
+    #[test]
+    fn an_opening_drops_a_one_pixel_streak_and_keeps_the_block_it_hangs_from() {
+        let (block, set) = block_with_streak(11);
+        assert_eq!(super::opened(&set, 16), block);
+        assert!(super::opened(&[40], 16).is_empty());
+    }
+
+    #[test]
+    fn a_streak_of_eight_pixels_or_more_goes_and_fewer_stay() {
+        // 11 pixels along row 0: a streak; the lone pixel stays.
+        let (block, set) = block_with_streak(15);
+        let mut expected = [block, vec![3 * 16 + 9]].concat();
+        expected.sort_unstable();
+        assert_eq!(super::without_streaks(&set, 16), expected);
+        // 5 pixels (a jagged edge, a corner): all kept.
+        let (_, set) = block_with_streak(9);
+        assert_eq!(super::without_streaks(&set, 16), set);
+    }
 
     #[test]
     fn stud_tops_of_the_brick_below_read_over_the_floor_go_back_to_it() {
