@@ -341,9 +341,8 @@ pub fn without_streaks(pixels: &[u32], width: usize) -> Vec<u32> {
         .copied()
         .filter(|i| core.binary_search(i).is_err())
         .collect();
-    let height = pixels.last().map_or(0, |&i| i as usize / width + 1);
     let mut kept = core;
-    for part in components_within(width, height, &thin) {
+    for part in components_within(width, &thin) {
         if part.len() < STREAK_MIN_PIXELS {
             kept.extend(part);
         }
@@ -394,45 +393,55 @@ fn opened(pixels: &[u32], width: usize) -> Vec<u32> {
         .collect()
 }
 
-/// The connected components (4-neighbour) of the pixel set `pixels` (ascending indices), each
-/// ascending; the work is in the set's size, not the image's.
-pub fn components_within(width: usize, height: usize, pixels: &[u32]) -> Vec<Vec<u32>> {
-    let member = |i: usize| pixels.binary_search(&(i as u32)).is_ok();
-    let mut seen: Vec<u32> = Vec::new();
+/// The connected components (4-neighbour) of the pixel set `pixels` (ascending indices, rows of
+/// `width`), each ascending, in the order of their first pixels; the work is in the set's
+/// bounding box, not the image's.
+pub fn components_within(width: usize, pixels: &[u32]) -> Vec<Vec<u32>> {
+    let (Some(&first), Some(&last)) = (pixels.first(), pixels.last()) else {
+        return Vec::new();
+    };
+    let v0 = first as usize / width;
+    let h = last as usize / width - v0 + 1;
+    let (u0, u1) = pixels.iter().fold((usize::MAX, 0), |(lo, hi), &i| {
+        let u = i as usize % width;
+        (lo.min(u), hi.max(u))
+    });
+    let w = u1 - u0 + 1;
+    let cell = |i: u32| (i as usize / width - v0) * w + (i as usize % width - u0);
+    // Per bounding-box cell: NONE outside the set, else unvisited (OPEN) or visited.
+    const NONE: u8 = 0;
+    const OPEN: u8 = 1;
+    const DONE: u8 = 2;
+    let mut state = vec![NONE; w * h];
+    for &i in pixels {
+        state[cell(i)] = OPEN;
+    }
     let mut out = Vec::new();
     let mut stack = Vec::new();
     for &seed in pixels {
-        if seen.binary_search(&seed).is_ok() {
+        if state[cell(seed)] != OPEN {
             continue;
         }
+        state[cell(seed)] = DONE;
         let mut comp = vec![seed];
-        let mut local = std::collections::BTreeSet::from([seed]);
-        stack.push(seed as usize);
-        while let Some(i) = stack.pop() {
-            let (u, v) = (i % width, i / width);
-            let mut neighbours = [None; 4];
-            if u > 0 {
-                neighbours[0] = Some(i - 1);
-            }
-            if u + 1 < width {
-                neighbours[1] = Some(i + 1);
-            }
-            if v > 0 {
-                neighbours[2] = Some(i - width);
-            }
-            if v + 1 < height {
-                neighbours[3] = Some(i + width);
-            }
-            for j in neighbours.into_iter().flatten() {
-                if member(j) && local.insert(j as u32) {
-                    comp.push(j as u32);
-                    stack.push(j);
+        stack.push(cell(seed));
+        while let Some(c) = stack.pop() {
+            let (x, y) = (c % w, c / w);
+            let neighbours = [
+                (x > 0).then(|| c - 1),
+                (x + 1 < w).then(|| c + 1),
+                (y > 0).then(|| c - w),
+                (y + 1 < h).then(|| c + w),
+            ];
+            for n in neighbours.into_iter().flatten() {
+                if state[n] == OPEN {
+                    state[n] = DONE;
+                    comp.push(((n / w + v0) * width + n % w + u0) as u32);
+                    stack.push(n);
                 }
             }
         }
         comp.sort_unstable();
-        seen.extend(&comp);
-        seen.sort_unstable();
         out.push(comp);
     }
     out
@@ -498,7 +507,7 @@ pub fn split_layers(
             ..r.clone()
         });
         if below.len() >= options.min_pixels {
-            for pixels in components_within(cloud.width as usize, cloud.height as usize, &below) {
+            for pixels in components_within(cloud.width as usize, &below) {
                 if pixels.len() >= options.min_pixels {
                     pending.push(Region {
                         pixels,
@@ -523,8 +532,7 @@ fn strays_below(
     width: usize,
     is_top: impl Fn(u32) -> bool,
 ) -> (Vec<u32>, Vec<u32>) {
-    let height = mine.last().map_or(0, |&i| i as usize / width + 1);
-    let parts = components_within(width, height, &mine);
+    let parts = components_within(width, &mine);
     if parts.len() < 2 {
         return (mine, below);
     }
@@ -555,6 +563,23 @@ mod tests {
         set.push(px(9, 3));
         set.sort_unstable();
         (block, set)
+    }
+
+    #[test]
+    fn components_join_by_edges_not_corners_and_come_in_the_order_of_their_first_pixel() {
+        // 10 px rows: an L (0,0) (0,1) (1,1); (3,0) alone; (2,2) touches the L only at a corner.
+        let px = |u: u32, v: u32| v * 10 + u;
+        let mut set = vec![px(0, 0), px(0, 1), px(1, 1), px(3, 0), px(2, 2)];
+        set.sort_unstable();
+        assert_eq!(
+            super::components_within(10, &set),
+            vec![
+                vec![px(0, 0), px(0, 1), px(1, 1)],
+                vec![px(3, 0)],
+                vec![px(2, 2)]
+            ]
+        );
+        assert!(super::components_within(10, &[]).is_empty());
     }
 
     #[test]
