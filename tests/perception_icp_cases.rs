@@ -50,7 +50,12 @@ fn each_detection_has_the_icp_case_that_register_repeats() {
         for ((d, p), case) in traced.detections.iter().zip(&plain.detections).zip(&cases) {
             assert_eq!(d.camera_pose, p.camera_pose);
             let model = &det.models()[case.model];
-            assert_eq!(model.type_name, d.brick_type);
+            // A partial view has no type of its own; ICP fitted the part seen.
+            if d.partial {
+                assert!(d.brick_type.is_empty(), "{d:?}");
+            } else {
+                assert_eq!(model.type_name, d.brick_type);
+            }
             assert!(!case.scene.is_empty());
             let (pose, _) = register(model, &case.scene, case.start);
             assert_eq!(pose, case.pose);
