@@ -14,8 +14,8 @@ use super::levels::{LevelOptions, fit_levels};
 use super::model::BrickModel;
 use super::plane::{DepthRange, PlaneOptions, fit_planes, support_planes};
 use super::segment::{
-    Cloud, Heights, Region, SegmentOptions, classify_brick_pixels, segment, split_layers,
-    without_streaks,
+    Cloud, Heights, Region, SegmentOptions, classify_brick_pixels, pixel_bbox, segment,
+    split_layers, without_streaks,
 };
 use super::shape::{OrientedBox, canonical_types, fit_type, min_area_rect};
 use crate::model::camera::PinholeCamera;
@@ -790,18 +790,6 @@ pub(crate) fn depth_agreement(
         visible: share(seen),
         seen_through: share(through),
     }
-}
-
-fn pixel_bbox(pixels: &[u32], width: u32) -> [u32; 4] {
-    let mut b = [u32::MAX, u32::MAX, 0, 0];
-    for &i in pixels {
-        let (u, v) = (i % width, i / width);
-        b[0] = b[0].min(u);
-        b[1] = b[1].min(v);
-        b[2] = b[2].max(u);
-        b[3] = b[3].max(v);
-    }
-    b
 }
 
 /// Held when the brick's centre is within [`HELD_RADIUS_M`] of the TCP; occluded when its

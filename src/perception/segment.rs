@@ -351,24 +351,71 @@ pub fn without_streaks(pixels: &[u32], width: usize) -> Vec<u32> {
     kept
 }
 
+/// The bounding box of a pixel set (ascending indices, rows of `width`) as a grid of its own:
+/// the set's work in [`opened`] and [`components_within`] is in its box, not the image's.
+struct PixelBox {
+    width: usize,
+    u0: usize,
+    v0: usize,
+    w: usize,
+    h: usize,
+}
+
+impl PixelBox {
+    /// The box of `pixels`, `None` for none.
+    fn of(pixels: &[u32], width: usize) -> Option<PixelBox> {
+        let (&first, &last) = (pixels.first()?, pixels.last()?);
+        let v0 = first as usize / width;
+        let (u0, u1) = pixels.iter().fold((usize::MAX, 0), |(lo, hi), &i| {
+            let u = i as usize % width;
+            (lo.min(u), hi.max(u))
+        });
+        Some(PixelBox {
+            width,
+            u0,
+            v0,
+            w: u1 - u0 + 1,
+            h: last as usize / width - v0 + 1,
+        })
+    }
+
+    /// The grid cell of image pixel `i`.
+    fn cell(&self, i: u32) -> usize {
+        (i as usize / self.width - self.v0) * self.w + (i as usize % self.width - self.u0)
+    }
+
+    /// The image pixel of grid cell `c`.
+    fn pixel(&self, c: usize) -> u32 {
+        ((c / self.w + self.v0) * self.width + c % self.w + self.u0) as u32
+    }
+
+    /// Per cell, whether it holds one of `pixels`.
+    fn mask(&self, pixels: &[u32]) -> Vec<bool> {
+        let mut inside = vec![false; self.w * self.h];
+        for &i in pixels {
+            inside[self.cell(i)] = true;
+        }
+        inside
+    }
+}
+
+/// Pixel bounding box `[u_min, v_min, u_max, v_max]` (inclusive) of `pixels` (ascending
+/// indices, rows of `width`); `[MAX, MAX, 0, 0]` for none.
+pub fn pixel_bbox(pixels: &[u32], width: u32) -> [u32; 4] {
+    PixelBox::of(pixels, width as usize).map_or([u32::MAX, u32::MAX, 0, 0], |b| {
+        let (u0, v0) = (b.u0 as u32, b.v0 as u32);
+        [u0, v0, u0 + b.w as u32 - 1, v0 + b.h as u32 - 1]
+    })
+}
+
 /// The pixels of the set `pixels` (ascending indices, rows of `width`) that some 3x3 square
 /// wholly inside the set covers (a morphological opening). Ascending.
 fn opened(pixels: &[u32], width: usize) -> Vec<u32> {
-    let (Some(&first), Some(&last)) = (pixels.first(), pixels.last()) else {
+    let Some(b) = PixelBox::of(pixels, width) else {
         return Vec::new();
     };
-    let (v0, v1) = (first as usize / width, last as usize / width);
-    let (u0, u1) = pixels.iter().fold((usize::MAX, 0), |(lo, hi), &i| {
-        let u = i as usize % width;
-        (lo.min(u), hi.max(u))
-    });
-    let (w, h) = (u1 - u0 + 1, v1 - v0 + 1);
-    let local = |i: u32| (i as usize % width - u0, i as usize / width - v0);
-    let mut inside = vec![false; w * h];
-    for &i in pixels {
-        let (u, v) = local(i);
-        inside[v * w + u] = true;
-    }
+    let (w, h) = (b.w, b.h);
+    let inside = b.mask(pixels);
     let square_at = |u: usize, v: usize| {
         u >= 1
             && v >= 1
@@ -376,17 +423,13 @@ fn opened(pixels: &[u32], width: usize) -> Vec<u32> {
             && v + 1 < h
             && (v - 1..=v + 1).all(|y| (u - 1..=u + 1).all(|x| inside[y * w + x]))
     };
-    let mut centre = vec![false; w * h];
-    for v in 0..h {
-        for u in 0..w {
-            centre[v * w + u] = square_at(u, v);
-        }
-    }
+    let centre: Vec<bool> = (0..w * h).map(|c| square_at(c % w, c / w)).collect();
     pixels
         .iter()
         .copied()
         .filter(|&i| {
-            let (u, v) = local(i);
+            let c = b.cell(i);
+            let (u, v) = (c % w, c / w);
             (v.saturating_sub(1)..=(v + 1).min(h - 1))
                 .any(|y| (u.saturating_sub(1)..=(u + 1).min(w - 1)).any(|x| centre[y * w + x]))
         })
@@ -397,34 +440,21 @@ fn opened(pixels: &[u32], width: usize) -> Vec<u32> {
 /// `width`), each ascending, in the order of their first pixels; the work is in the set's
 /// bounding box, not the image's.
 pub fn components_within(width: usize, pixels: &[u32]) -> Vec<Vec<u32>> {
-    let (Some(&first), Some(&last)) = (pixels.first(), pixels.last()) else {
+    let Some(b) = PixelBox::of(pixels, width) else {
         return Vec::new();
     };
-    let v0 = first as usize / width;
-    let h = last as usize / width - v0 + 1;
-    let (u0, u1) = pixels.iter().fold((usize::MAX, 0), |(lo, hi), &i| {
-        let u = i as usize % width;
-        (lo.min(u), hi.max(u))
-    });
-    let w = u1 - u0 + 1;
-    let cell = |i: u32| (i as usize / width - v0) * w + (i as usize % width - u0);
-    // Per bounding-box cell: NONE outside the set, else unvisited (OPEN) or visited.
-    const NONE: u8 = 0;
-    const OPEN: u8 = 1;
-    const DONE: u8 = 2;
-    let mut state = vec![NONE; w * h];
-    for &i in pixels {
-        state[cell(i)] = OPEN;
-    }
+    let (w, h) = (b.w, b.h);
+    // Per cell: still to visit (a pixel of the set not yet in a component).
+    let mut open = b.mask(pixels);
     let mut out = Vec::new();
     let mut stack = Vec::new();
     for &seed in pixels {
-        if state[cell(seed)] != OPEN {
+        if !open[b.cell(seed)] {
             continue;
         }
-        state[cell(seed)] = DONE;
+        open[b.cell(seed)] = false;
         let mut comp = vec![seed];
-        stack.push(cell(seed));
+        stack.push(b.cell(seed));
         while let Some(c) = stack.pop() {
             let (x, y) = (c % w, c / w);
             let neighbours = [
@@ -434,9 +464,9 @@ pub fn components_within(width: usize, pixels: &[u32]) -> Vec<Vec<u32>> {
                 (y + 1 < h).then(|| c + w),
             ];
             for n in neighbours.into_iter().flatten() {
-                if state[n] == OPEN {
-                    state[n] = DONE;
-                    comp.push(((n / w + v0) * width + n % w + u0) as u32);
+                if open[n] {
+                    open[n] = false;
+                    comp.push(b.pixel(n));
                     stack.push(n);
                 }
             }
@@ -522,10 +552,9 @@ pub fn split_layers(
 }
 
 /// `mine` (pixel indices, ascending, in rows of `width`) without its parts that hold no pixel of
-/// its top face, those moved to `below`: the
-/// studs of the brick underneath that depth noise lifts over the floor, left apart from the
-/// brick above by its side's lowest band (below the floor). Kept, they would widen the brick's
-/// box past every catalog type.
+/// its top face, those moved to `below`: the studs of the brick underneath that depth noise
+/// lifts over the floor, left apart from the brick above by its side's lowest band (below the
+/// floor). Kept, they would widen the brick's box past every catalog type.
 fn strays_below(
     mine: Vec<u32>,
     mut below: Vec<u32>,
@@ -580,6 +609,8 @@ mod tests {
             ]
         );
         assert!(super::components_within(10, &[]).is_empty());
+        assert_eq!(super::pixel_bbox(&set, 10), [0, 0, 3, 2]);
+        assert_eq!(super::pixel_bbox(&[], 10), [u32::MAX, u32::MAX, 0, 0]);
     }
 
     #[test]
