@@ -166,6 +166,16 @@ fn cmd_perceive(args: &PerceiveArgs) -> Result<ExitCode, Failure> {
         s.rejected,
         out.rows.tracks
     );
+    if let Some(wb) = &s.white_balance {
+        sayln!(
+            "white balance: channel gains {:.3} {:.3} {:.3}, from {} detections of {} colours in the first frames",
+            wb.gains[0],
+            wb.gains[1],
+            wb.gains[2],
+            wb.bricks,
+            wb.colors
+        );
+    }
     for (color, brick_type, region, track) in &out.frozen_answer {
         let track = track.map_or_else(String::new, |t| format!(" (track {t})"));
         sayln!("frozen: {color} {brick_type} on {region}{track}");

@@ -44,6 +44,7 @@ fn detection(
         color: color.to_string(),
         brick_type: brick_type.to_string(),
         color_delta_e: 3.0,
+        color_linear: [0.0; 3],
         box_size_m: [0.064, 0.032],
         score: 0.9,
         camera_pose: base_from_camera().inverse() * brick_in_base,

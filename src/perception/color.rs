@@ -65,6 +65,31 @@ impl Palette {
         palette
     }
 
+    /// The palette as a camera sees it under a light of another colour: every colour's
+    /// linear RGB times `gains` per channel (a von Kries diagonal, [`super::white_balance`]),
+    /// with its own lookup table.
+    pub fn under_light(&self, gains: [f64; 3]) -> Palette {
+        let linear: Vec<[f64; 3]> = self
+            .linear
+            .iter()
+            .map(|c| [c[0] * gains[0], c[1] * gains[1], c[2] * gains[2]])
+            .collect();
+        let mut palette = Palette {
+            names: self.names.clone(),
+            lab: linear.iter().map(|c| linear_to_lab(*c)).collect(),
+            linear,
+            max_delta_e: self.max_delta_e,
+            lut: Vec::new(),
+        };
+        palette.lut = palette.build_lut();
+        palette
+    }
+
+    /// The linear RGB of colour `class` (`None` for [`NO_COLOR`]).
+    pub fn linear(&self, class: ColorClass) -> Option<[f64; 3]> {
+        self.linear.get(usize::from(class)).copied()
+    }
+
     /// Colour names, in class order.
     pub fn names(&self) -> &[String] {
         &self.names
@@ -138,7 +163,7 @@ impl Palette {
 
 /// A linear channel at or above this counts as clipped (sRGB 247 and up: the top cell of the
 /// 5-bit lookup table, 248-255, and JPEG ringing near full scale).
-const CLIPPED: f64 = 0.93;
+pub const CLIPPED: f64 = 0.93;
 
 /// What palette colour `target` looks like at the brightness that fits pixel `c` best (see the
 /// module doc): `s · target` clipped at 1, `s` fitted on `c`'s unclipped channels.

@@ -7,7 +7,7 @@
 
 use nalgebra::{Isometry3, Point3, Rotation3, Translation3, UnitQuaternion, Vector3};
 
-use super::color::{Palette, srgb8_to_linear};
+use super::color::{ColorClass, Palette, srgb8_to_linear};
 use super::detection::{Detection, FitQuality, GripperRelation, yaw_symmetry_order};
 use super::icp::{IcpOptions, refine};
 use super::levels::{LevelOptions, fit_levels};
@@ -18,6 +18,7 @@ use super::segment::{
     split_layers, without_streaks,
 };
 use super::shape::{OrientedBox, canonical_types, fit_type, min_area_rect};
+use super::white_balance::{self, ColorSample, WhiteBalance};
 use crate::model::camera::PinholeCamera;
 use crate::model::catalog::{BrickType, Catalog};
 use crate::msg::image::Pixels;
@@ -149,6 +150,18 @@ pub enum FrameError {
 /// A per-frame brick detector.
 pub trait Detector: Sync {
     fn detect(&self, frame: &FrameInput<'_>) -> Result<FrameDetections, FrameError>;
+
+    /// This detector adapted to a recording from its first frames (the colour of its light,
+    /// [`super::white_balance`]), or `None` to keep it as it is.
+    fn adapted(&self, _first: &[FrameInput<'_>]) -> Option<Adapted> {
+        None
+    }
+}
+
+/// A detector adapted to a recording, and the light it was adapted to.
+pub struct Adapted {
+    pub detector: Box<dyn Detector>,
+    pub white_balance: WhiteBalance,
 }
 
 /// The classical detector (see the module doc and [`super`]).
@@ -244,6 +257,35 @@ impl GeometricDetector {
 }
 
 impl Detector for GeometricDetector {
+    /// Fitted to the bricks its first frames show whole and free of the gripper.
+    fn adapted(&self, first: &[FrameInput<'_>]) -> Option<Adapted> {
+        let samples: Vec<ColorSample> = first
+            .iter()
+            .filter_map(|f| self.detect(f).ok())
+            .flat_map(|found| found.detections)
+            .filter(|d| !d.partial && d.gripper == GripperRelation::Free)
+            .filter_map(|d| {
+                let class = self.colors.iter().position(|c| *c == d.color)?;
+                Some(ColorSample {
+                    class: class as ColorClass,
+                    linear: d.color_linear,
+                })
+            })
+            .collect();
+        let white_balance = white_balance::estimate(&samples, &self.palette)?;
+        if !white_balance.matters() {
+            return None;
+        }
+        let palette = self.palette.under_light(white_balance.gains);
+        white_balance::keeps_names(&samples, &self.palette, &palette).then(|| Adapted {
+            detector: Box::new(GeometricDetector {
+                palette,
+                ..self.clone()
+            }),
+            white_balance,
+        })
+    }
+
     fn detect(&self, frame: &FrameInput<'_>) -> Result<FrameDetections, FrameError> {
         self.detect_traced(frame, None)
     }
@@ -566,7 +608,7 @@ impl GeometricDetector {
         let level = heights.levels[usize::from(region.support)];
         let bottom_height_m =
             heights.up.dot(&centre) + heights.offset_m - level - model.size_m[2] / 2.0;
-        let delta_e = self.region_delta_e(frame.color, region);
+        let (color_linear, delta_e) = self.region_color(frame.color, region);
         let color_score = (1.0 - delta_e / self.settings.color_max_delta_e).clamp(0.0, 1.0);
         let geometry_score =
             (1.0 - box_error_m / self.settings.box_size_tolerance_m).clamp(0.0, 1.0);
@@ -578,6 +620,7 @@ impl GeometricDetector {
             color,
             brick_type: model.type_name.clone(),
             color_delta_e: delta_e,
+            color_linear,
             box_size_m: obb.size,
             score: (color_score + geometry_score + fit.inlier_fraction) / 3.0,
             camera_pose,
@@ -595,8 +638,8 @@ impl GeometricDetector {
         }
     }
 
-    /// ΔE of the region's mean colour against its palette colour.
-    fn region_delta_e(&self, color: &Pixels, region: &Region) -> f64 {
+    /// The region's mean linear colour and its ΔE against the region's palette colour.
+    fn region_color(&self, color: &Pixels, region: &Region) -> ([f64; 3], f64) {
         let mut sum = [0.0; 3];
         let mut n = 0.0;
         for &i in &region.pixels {
@@ -609,10 +652,10 @@ impl GeometricDetector {
             }
         }
         if n == 0.0 {
-            return f64::INFINITY;
+            return ([0.0; 3], f64::INFINITY);
         }
         let mean = sum.map(|s| s / n);
-        self.palette.delta_e_to(mean, region.class)
+        (mean, self.palette.delta_e_to(mean, region.class))
     }
 }
 

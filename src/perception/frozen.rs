@@ -277,6 +277,7 @@ mod tests {
             color: color.to_string(),
             brick_type: "brick_2x2".to_string(),
             color_delta_e: 0.0,
+            color_linear: [0.0; 3],
             box_size_m: [0.032, 0.032],
             score: 1.0,
             camera_pose: Isometry3::identity(),

@@ -43,6 +43,7 @@ pub mod segment;
 pub mod shape;
 pub mod tables;
 pub mod track;
+pub mod white_balance;
 
 pub use frozen::{FrozenBrick, FrozenOptions, FrozenScene};
 pub use plane::{

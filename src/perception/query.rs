@@ -329,6 +329,7 @@ mod tests {
             color: color.to_string(),
             brick_type: brick_type.to_string(),
             color_delta_e: 0.0,
+            color_linear: [0.0; 3],
             box_size_m: [0.064, 0.032],
             score: 1.0,
             camera_pose: Isometry3::identity(),

@@ -12,7 +12,8 @@ use nalgebra::Isometry3;
 use rayon::prelude::*;
 
 use super::detection::Detection;
-use super::frame::{Detector, FrameError, FrameInput, Rejected};
+use super::frame::{Adapted, Detector, FrameError, FrameInput, Rejected};
+use super::white_balance::WhiteBalance;
 use crate::ingest::Recording;
 use crate::model::camera::PinholeCamera;
 use crate::pipeline::Pipeline;
@@ -82,7 +83,14 @@ pub struct PerceiveSummary {
     pub first_skip: Option<PerceptionError>,
     /// Frames without the camera's pose in the base frame (detections have no base pose).
     pub without_base_pose: u64,
+    /// The light the detector was adapted to from the first frames, where it was.
+    pub white_balance: Option<WhiteBalance>,
 }
+
+/// The detector adapts to a recording ([`Detector::adapted`]) from this many of its first
+/// batch's frames, this many frames apart (the arm in different places).
+pub const ADAPT_FRAMES: usize = 3;
+pub const ADAPT_FRAME_STEP: usize = 5;
 
 /// Why perception of a recording stopped, or a frame was skipped.
 #[derive(Debug, thiserror::Error)]
@@ -188,6 +196,41 @@ impl Shared<'_> {
             .ok()
     }
 
+    fn tcp_from_flange(&self, flange_in_base: Option<Isometry3<f64>>) -> Option<Isometry3<f64>> {
+        flange_in_base.map(|f| f * self.pipeline.gripper_model().flange_from_tcp())
+    }
+
+    /// What a detector is given of frame `index`.
+    fn input<'f>(
+        &'f self,
+        index: u64,
+        pair: &RgbdPair,
+        pixels: &'f RgbdFrame,
+        camera: &'f PinholeCamera,
+    ) -> FrameInput<'f> {
+        let stamp_ns = pair.color.stamp_ns;
+        let base_from_camera = self.base_from(&pair.color.frame_id, stamp_ns);
+        let flange_in_base = self.base_from(&self.pipeline.frames.tool0, stamp_ns);
+        let tcp_in_base = self.tcp_from_flange(flange_in_base);
+        let in_camera = |p: Option<Isometry3<f64>>| match (base_from_camera, p) {
+            (Some(b), Some(p)) => Some(b.inverse() * p),
+            _ => None,
+        };
+        FrameInput {
+            stamp_ns,
+            frame_index: index,
+            color: &pixels.color,
+            depth: &pixels.depth,
+            camera,
+            base_from_camera,
+            tcp_in_camera: in_camera(tcp_in_base),
+            flange_in_camera: in_camera(flange_in_base),
+            gripper: Some(self.pipeline.gripper_model().dims()),
+            plates: self.plates,
+            plate_anchors: self.anchors,
+        }
+    }
+
     fn detect_one(
         &self,
         detector: &dyn Detector,
@@ -197,27 +240,10 @@ impl Shared<'_> {
         camera: PinholeCamera,
     ) -> Result<PerceivedFrame, PerceptionError> {
         let stamp_ns = pair.color.stamp_ns;
-        let base_from_camera = self.base_from(&pair.color.frame_id, stamp_ns);
-        let flange_in_base = self.base_from(&self.pipeline.frames.tool0, stamp_ns);
+        let input = self.input(index, pair, pixels, &camera);
+        let base_from_camera = input.base_from_camera;
         let tcp_in_base =
-            flange_in_base.map(|f| f * self.pipeline.gripper_model().flange_from_tcp());
-        let in_camera = |p: Option<Isometry3<f64>>| match (base_from_camera, p) {
-            (Some(b), Some(p)) => Some(b.inverse() * p),
-            _ => None,
-        };
-        let input = FrameInput {
-            stamp_ns,
-            frame_index: index,
-            color: &pixels.color,
-            depth: &pixels.depth,
-            camera: &camera,
-            base_from_camera,
-            tcp_in_camera: in_camera(tcp_in_base),
-            flange_in_camera: in_camera(flange_in_base),
-            gripper: Some(self.pipeline.gripper_model().dims()),
-            plates: self.plates,
-            plate_anchors: self.anchors,
-        };
+            self.tcp_from_flange(self.base_from(&self.pipeline.frames.tool0, stamp_ns));
         let found = detector
             .detect(&input)
             .map_err(|error| PerceptionError::Frame {
@@ -303,6 +329,8 @@ pub fn perceive<E: From<PerceptionError> + From<SyncError>>(
         anchors: &ctx.anchors,
     };
     let mut batch: Vec<(u64, RgbdPair, RgbdFrame)> = Vec::with_capacity(options.batch.max(1));
+    let mut adapted: Option<Adapted> = None;
+    let mut first_batch = true;
     let mut flush = |batch: &mut Vec<(u64, RgbdPair, RgbdFrame)>,
                      summary: &mut PerceiveSummary|
      -> Result<(), E> {
@@ -310,18 +338,32 @@ pub fn perceive<E: From<PerceptionError> + From<SyncError>>(
             .iter()
             .map(|(_, pair, _)| Ok(ctx.rgbd.intrinsics(ctx.rec, &pair.color)?.camera))
             .collect();
+        let perturbed: Vec<Option<RgbdFrame>> = batch
+            .par_iter()
+            .map(|(i, _, px)| options.perturb.map(|p| p.apply(px, *i)))
+            .collect();
+        if std::mem::take(&mut first_batch) {
+            let first: Vec<FrameInput<'_>> = batch
+                .iter()
+                .zip(&cameras)
+                .zip(&perturbed)
+                .step_by(ADAPT_FRAME_STEP)
+                .take(ADAPT_FRAMES)
+                .filter_map(|(((i, pair, px), camera), perturbed)| {
+                    let pixels = perturbed.as_ref().unwrap_or(px);
+                    Some(shared.input(*i, pair, pixels, camera.as_ref().ok()?))
+                })
+                .collect();
+            adapted = detector.adapted(&first);
+            summary.white_balance = adapted.as_ref().map(|a| a.white_balance);
+        }
+        let active: &dyn Detector = adapted.as_ref().map_or(detector, |a| a.detector.as_ref());
         let results: Vec<Result<PerceivedFrame, PerceptionError>> = batch
             .par_iter()
             .zip(cameras)
-            .map(|((i, pair, px), camera)| {
-                let perturbed = options.perturb.map(|p| p.apply(px, *i));
-                shared.detect_one(
-                    detector,
-                    *i,
-                    pair,
-                    perturbed.as_ref().unwrap_or(px),
-                    camera?,
-                )
+            .zip(&perturbed)
+            .map(|(((i, pair, px), camera), perturbed)| {
+                shared.detect_one(active, *i, pair, perturbed.as_ref().unwrap_or(px), camera?)
             })
             .collect();
         for ((_, _, px), result) in batch.iter().zip(results) {
