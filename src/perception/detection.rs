@@ -55,8 +55,9 @@ pub struct Detection {
     pub brick_type: String,
     /// CIE76 difference between the instance's corrected colour and the palette colour.
     pub color_delta_e: f64,
-    /// The instance's mean colour in linear RGB, as the camera saw it (before any correction):
-    /// the evidence [`super::white_balance`] fits the light to.
+    /// The mean colour in linear RGB of the instance's pixels that no channel clips, as the
+    /// camera saw them (black where all clip): the evidence [`super::white_balance`] fits the
+    /// light to.
     pub color_linear: [f64; 3],
     /// Sides of the top face's oriented box as measured (m), longer first.
     pub box_size_m: [f64; 2],

@@ -7,7 +7,7 @@
 
 use nalgebra::{Isometry3, Point3, Rotation3, Translation3, UnitQuaternion, Vector3};
 
-use super::color::{ColorClass, Palette, srgb8_to_linear};
+use super::color::{CLIPPED, ColorClass, Palette, srgb8_to_linear};
 use super::detection::{Detection, FitQuality, GripperRelation, yaw_symmetry_order};
 use super::icp::{IcpOptions, refine};
 use super::levels::{LevelOptions, fit_levels};
@@ -638,25 +638,37 @@ impl GeometricDetector {
         }
     }
 
-    /// The region's mean linear colour and its ΔE against the region's palette colour.
+    /// The region's mean linear colour over its pixels that no channel clips (black where
+    /// every pixel clips: no evidence of the light), and the ΔE of its mean over all its
+    /// pixels against its palette colour.
     fn region_color(&self, color: &Pixels, region: &Region) -> ([f64; 3], f64) {
-        let mut sum = [0.0; 3];
-        let mut n = 0.0;
+        let mut all = ([0.0; 3], 0.0);
+        let mut unclipped = ([0.0; 3], 0.0);
         for &i in &region.pixels {
             if let Some(rgb) = rgb_at(color, i as usize) {
                 let l = srgb8_to_linear(rgb);
-                for k in 0..3 {
-                    sum[k] += l[k];
+                add_color(&mut all, l);
+                if l.iter().all(|&v| v < CLIPPED) {
+                    add_color(&mut unclipped, l);
                 }
-                n += 1.0;
             }
         }
-        if n == 0.0 {
+        let mean = |(sum, n): ([f64; 3], f64)| (n > 0.0).then(|| sum.map(|s| s / n));
+        let Some(mean_all) = mean(all) else {
             return ([0.0; 3], f64::INFINITY);
-        }
-        let mean = sum.map(|s| s / n);
-        (mean, self.palette.delta_e_to(mean, region.class))
+        };
+        (
+            mean(unclipped).unwrap_or([0.0; 3]),
+            self.palette.delta_e_to(mean_all, region.class),
+        )
     }
+}
+
+fn add_color(acc: &mut ([f64; 3], f64), linear: [f64; 3]) {
+    for k in 0..3 {
+        acc.0[k] += linear[k];
+    }
+    acc.1 += 1.0;
 }
 
 fn rgb_at(color: &Pixels, i: usize) -> Option<[u8; 3]> {

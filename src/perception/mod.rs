@@ -5,13 +5,15 @@
 //! detector can replace the classical one): depth pixels back-projected ([`segment::Cloud`]),
 //! the plate and table tops as parallel levels along the up direction small patches agree on
 //! ([`levels`]; sequential RANSAC, [`plane`], where they agree on none), each pixel's height
-//! above the plane under
-//! it, brick pixels (high enough) named by palette colour ([`color`]), connected regions of one
-//! colour split into stacked bricks by height ([`segment`]), each region's footprint box fitted
-//! to the catalog's types ([`shape`]), a pose from its top face and box refined by
-//! point-to-plane ICP against the type's model ([`model`], [`icp`]), and its relation to the
-//! gripper. [`run`] does that over a recording's RGB-D pairs; [`debug`] draws overlays;
-//! [`evaluate`] scores it against synth's ground truth (the only reader of `/gt/*` here).
+//! above the plane under it, brick pixels (high enough) named by palette colour ([`color`];
+//! the palette as the recording's light shows it, fitted to its first frames' bricks,
+//! [`white_balance`]), connected regions of one colour split into stacked bricks by height
+//! ([`segment`]), each region's footprint box fitted to the catalog's types ([`shape`]), a pose
+//! from its top face and box refined by point-to-plane ICP against the type's model
+//! ([`model`], [`icp`]), and its relation to the gripper. [`run`] does that over a
+//! recording's RGB-D pairs (and adapts the detector to the recording first); [`debug`] draws
+//! overlays; [`evaluate`] scores it against synth's ground truth (the only reader of `/gt/*`
+//! here).
 //!
 //! Over time, [`track`] follows each brick's [`Detection`](detection::Detection)s across frames
 //! (resting, carried or placed) and fuses its poses over windows; [`query`] selects bricks by

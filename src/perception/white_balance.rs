@@ -238,6 +238,26 @@ mod tests {
     }
 
     #[test]
+    fn a_dark_brick_is_no_evidence_of_the_light() {
+        let p = palette();
+        let black = ColorSample {
+            class: class(&p, "black"),
+            linear: [0.0, 0.021, 0.057],
+        };
+        assert!(!black.is_evidence());
+        assert!(seen(&p, "blue", 0.6, [1.0; 3]).is_evidence());
+        // Three bright colours and a bluish black: the black does not count.
+        let mut samples: Vec<ColorSample> = ["red", "yellow", "white"]
+            .iter()
+            .map(|n| seen(&p, n, 0.8, [1.0; 3]))
+            .collect();
+        samples.push(black);
+        let wb = estimate(&samples, &p).expect("three colours");
+        assert_eq!((wb.bricks, wb.colors), (3, 3));
+        assert!(!wb.matters(), "{wb:?}");
+    }
+
+    #[test]
     fn too_few_bricks_or_one_colour_give_no_estimate() {
         let p = palette();
         let warm = [1.2, 1.0, 0.8];
@@ -260,7 +280,7 @@ mod tests {
     fn under_the_estimated_light_a_shaded_blue_is_blue_again() {
         let p = palette();
         let warm = [1.3, 1.0, 0.7];
-        let shaded_blue = seen(&p, "blue", 0.35, warm);
+        let shaded_blue = seen(&p, "blue", 0.25, warm);
         let corrected = p.under_light(warm);
         let (c, _) = corrected.nearest(shaded_blue.linear);
         assert_eq!(corrected.name(c), Some("blue"));
