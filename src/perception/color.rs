@@ -5,8 +5,9 @@
 //! it, and a bright face clips at the sensor's full scale. So a pixel is compared with what each
 //! palette colour would look like under the brightness that fits it best: in linear RGB, the
 //! scale `s` that brings the palette colour nearest to the pixel (least squares over the
-//! channels that are not clipped, limited to [`MIN_SCALE`]..[`MAX_SCALE`] so that white and
-//! black, which differ only in brightness, stay apart), the scaled colour clipped at full scale
+//! channels that are not clipped, at least what brings the clipped ones to full scale, limited
+//! to [`MIN_SCALE`]..[`MAX_SCALE`] so that white and black, which differ only in brightness,
+//! stay apart), the scaled colour clipped at full scale
 //! as the camera would (an over-exposed yellow reads (255, 255, 30), not a brighter yellow).
 //! The difference is CIE76 ΔE*ab in CIELAB (D65) between the pixel and that prediction. A
 //! white-balance shift of ±10 % per channel moves a palette colour by under 10 ΔE; the closest
@@ -166,7 +167,8 @@ impl Palette {
 pub const CLIPPED: f64 = 0.93;
 
 /// What palette colour `target` looks like at the brightness that fits pixel `c` best (see the
-/// module doc): `s · target` clipped at 1, `s` fitted on `c`'s unclipped channels.
+/// module doc): `s · target` clipped at 1, `s` fitted on `c`'s unclipped channels and large
+/// enough to clip the channels `c` clips.
 fn scaled_towards(c: [f64; 3], target: [f64; 3]) -> [f64; 3] {
     let unclipped: Vec<usize> = (0..3).filter(|&k| c[k] < CLIPPED).collect();
     let channels: Vec<usize> = if unclipped.is_empty() {
@@ -179,7 +181,17 @@ fn scaled_towards(c: [f64; 3], target: [f64; 3]) -> [f64; 3] {
         return target;
     }
     let ct: f64 = channels.iter().map(|&k| c[k] * target[k]).sum();
-    let s = (ct / tt).clamp(1.0 / MAX_SCALE, 1.0 / MIN_SCALE);
+    // A clipped channel says only that the light reached full scale there: the brightness must
+    // be at least what brings `target`'s channel to it. (Fitted on a small unclipped channel
+    // alone, the blue of a yellow whose red and green clip, the scale would follow that
+    // channel's last digit.)
+    let reaches_clip = (0..3)
+        .filter(|&k| c[k] >= CLIPPED && !channels.contains(&k))
+        .map(|k| CLIPPED / target[k].max(f64::MIN_POSITIVE))
+        .fold(0.0, f64::max);
+    let s = (ct / tt)
+        .max(reaches_clip)
+        .clamp(1.0 / MAX_SCALE, 1.0 / MIN_SCALE);
     target.map(|t| (t * s).min(1.0))
 }
 
@@ -267,6 +279,10 @@ mod tests {
         assert_eq!(name(&p, [240, 120, 20]), Some("orange"));
         // Over-exposed: a yellow and an orange face with the red channel clipped.
         assert_eq!(name(&p, [255, 255, 26]), Some("yellow"));
+        // Red and green clipped, the blue in the table's cell of 8..15 (yellow 241/193/11
+        // exposed 30 % brighter).
+        assert_eq!(name(&p, [255, 251, 14]), Some("yellow"));
+        assert_eq!(name(&p, [250, 250, 9]), Some("yellow"));
         assert_eq!(name(&p, [255, 156, 26]), Some("orange"));
         // Wood is no palette colour.
         assert_eq!(name(&p, [175, 145, 105]), None);
