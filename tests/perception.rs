@@ -318,6 +318,41 @@ fn evaluate_prints_the_figures_and_fused_tracks_are_within_a_millimetre_and_a_de
     assert!(j["recall"].as_f64().unwrap() >= 0.9, "{j}");
 }
 
+/// A warmer light (the `white-balance` perturbation: sRGB gains 1.12, 1.0, 0.88) is found from
+/// the bricks of the first frames, and the palette moved under it brings back the bricks a
+/// shaded face had turned another colour (recall 0.908 with the palette left as it was).
+#[test]
+fn a_warm_white_balance_is_found_from_the_bricks_and_perception_holds_under_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = run(&[
+        "perceive",
+        &fixture("tier3-panda-offcenter-offset"),
+        "-o",
+        dir.path().to_str().unwrap(),
+        "--evaluate",
+        "--perturb",
+        "white-balance",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = stdout(&o);
+    let gains: Vec<f64> = text
+        .lines()
+        .find_map(|l| l.strip_prefix("white balance: channel gains "))
+        .unwrap_or_else(|| panic!("no white balance line in {text}"))
+        .split_whitespace()
+        .take(3)
+        .map(|g| g.trim_end_matches(',').parse().unwrap())
+        .collect();
+    assert!(gains[0] > 1.0 && gains[2] < 0.9, "{gains:?}");
+    let line = text
+        .lines()
+        .find_map(|l| l.strip_prefix("evaluation "))
+        .unwrap();
+    let e: Value = serde_json::from_str(line).unwrap();
+    assert!(e["recall"].as_f64().unwrap() >= 0.97, "{e}");
+    assert!(e["precision"].as_f64().unwrap() >= 0.99, "{e}");
+}
+
 /// What `perceive` writes for a recording, without the run id (a stripped copy is another file).
 fn tables_without_run_id(dir: &std::path::Path) -> BTreeMap<String, Value> {
     let mut t: BTreeMap<String, Value> = peer_json(
