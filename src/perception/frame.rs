@@ -665,8 +665,8 @@ impl GeometricDetector {
 }
 
 fn add_color(acc: &mut ([f64; 3], f64), linear: [f64; 3]) {
-    for k in 0..3 {
-        acc.0[k] += linear[k];
+    for (sum, v) in acc.0.iter_mut().zip(linear) {
+        *sum += v;
     }
     acc.1 += 1.0;
 }

@@ -213,9 +213,9 @@ mod tests {
         let wb = estimate(&samples, &p).expect("enough bricks");
         assert!(keeps_names(&samples, &p, &p.under_light(wb.gains)));
         let mean = (light[0] * light[1] * light[2]).cbrt();
-        for k in 0..3 {
-            let want = light[k] / mean;
-            assert!((wb.gains[k] - want).abs() < 0.05 * want, "{wb:?} vs {want}");
+        for (gain, l) in wb.gains.iter().zip(light) {
+            let want = l / mean;
+            assert!((gain - want).abs() < 0.05 * want, "{wb:?} vs {want}");
         }
         assert!(wb.matters());
         assert_eq!((wb.bricks, wb.colors), (6, 5));
