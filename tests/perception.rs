@@ -318,39 +318,48 @@ fn evaluate_prints_the_figures_and_fused_tracks_are_within_a_millimetre_and_a_de
     assert!(j["recall"].as_f64().unwrap() >= 0.9, "{j}");
 }
 
-/// A warmer light (the `white-balance` perturbation: sRGB gains 1.12, 1.0, 0.88) is found from
-/// the bricks of the first frames, and the palette moved under it brings back the bricks a
-/// shaded face had turned another colour (recall 0.908 with the palette left as it was).
+/// The first line `perceive` prints for the light, as its three gains.
+fn white_balance_gains(text: &str) -> Option<Vec<f64>> {
+    let gains = text
+        .lines()
+        .find_map(|l| l.strip_prefix("white balance: channel gains "))?;
+    Some(
+        gains
+            .split_whitespace()
+            .take(3)
+            .map(|g| g.trim_end_matches(',').parse().unwrap())
+            .collect(),
+    )
+}
+
+/// A warmer light (the `white-balance` perturbation: sRGB gains 1.12, 1.0, 0.88, about 1.3,
+/// 1.0, 0.75 in linear light) is found from the bricks of the first frames, and perception
+/// holds under it; a scene whose bricks do not measure the light (red, green and blue only)
+/// is left with the palette as it is.
 #[test]
 fn a_warm_white_balance_is_found_from_the_bricks_and_perception_holds_under_it() {
     let dir = tempfile::tempdir().unwrap();
-    let o = run(&[
-        "perceive",
-        &fixture("tier3-panda-offcenter-offset"),
-        "-o",
-        dir.path().to_str().unwrap(),
-        "--evaluate",
-        "--perturb",
-        "white-balance",
-    ]);
-    assert!(o.status.success(), "{}", stderr(&o));
-    let text = stdout(&o);
-    let gains: Vec<f64> = text
-        .lines()
-        .find_map(|l| l.strip_prefix("white balance: channel gains "))
-        .unwrap_or_else(|| panic!("no white balance line in {text}"))
-        .split_whitespace()
-        .take(3)
-        .map(|g| g.trim_end_matches(',').parse().unwrap())
-        .collect();
-    assert!(gains[0] > 1.0 && gains[2] < 0.9, "{gains:?}");
+    let perceive = |name: &str, perturb: &[&str]| {
+        let path = fixture(name);
+        let mut args = vec!["perceive", "-o", dir.path().to_str().unwrap(), "--evaluate"];
+        args.extend_from_slice(perturb);
+        args.push(&path);
+        let o = run(&args);
+        assert!(o.status.success(), "{}", stderr(&o));
+        stdout(&o)
+    };
+    let text = perceive("tier2-panda-missed-grasp", &["--perturb", "white-balance"]);
+    let gains = white_balance_gains(&text).unwrap_or_else(|| panic!("no light in {text}"));
+    assert!(gains[0] > 1.2 && gains[2] < 0.8, "{gains:?}");
     let line = text
         .lines()
         .find_map(|l| l.strip_prefix("evaluation "))
         .unwrap();
     let e: Value = serde_json::from_str(line).unwrap();
-    assert!(e["recall"].as_f64().unwrap() >= 0.97, "{e}");
+    assert!(e["recall"].as_f64().unwrap() >= 0.98, "{e}");
     assert!(e["precision"].as_f64().unwrap() >= 0.99, "{e}");
+    let text = perceive("tier3-panda-offcenter-offset", &[]);
+    assert_eq!(white_balance_gains(&text), None, "{text}");
 }
 
 /// What `perceive` writes for a recording, without the run id (a stripped copy is another file).

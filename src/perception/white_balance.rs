@@ -30,6 +30,12 @@ pub const PRIOR_BRICKS: f64 = 0.1;
 /// channel to the normalisation alone.
 pub const MIN_BRICKS: usize = 3;
 pub const MIN_COLORS: usize = 3;
+/// A palette colour measures the ratio of two channels' gains when each holds at least this
+/// share of its linear sum (yellow red to green, blue green to blue; a red holds 1 % green and
+/// says nothing about green). The gains are estimated only where such pairs link all three
+/// channels: a scene of red, green and blue bricks leaves the red gain to the normalisation
+/// alone, and its fit wanders (0.89 / 1.11 / 1.01 under a neutral light).
+pub const PAIR_SHARE: f64 = 0.15;
 /// Gains are limited to this factor either way of 1 (a light further off than that is no
 /// white-balance error but a different scene).
 pub const MAX_GAIN: f64 = 1.6;
@@ -89,6 +95,9 @@ pub fn estimate(samples: &[ColorSample], palette: &Palette) -> Option<WhiteBalan
         .copied()
         .filter(|(o, c)| residual(o, c, &first) <= OUTLIER_DELTA_E)
         .collect();
+    if !channels_linked(kept.iter().map(|(_, c)| c)) {
+        return None;
+    }
     let gains = fit(&kept)?;
     let classes = samples
         .iter()
@@ -105,6 +114,25 @@ pub fn estimate(samples: &[ColorSample], palette: &Palette) -> Option<WhiteBalan
         bricks: kept.len(),
         colors: classes.len(),
     })
+}
+
+/// Whether the channel pairs that `colors` measure (see [`PAIR_SHARE`]) link all three
+/// channels.
+fn channels_linked<'a>(colors: impl Iterator<Item = &'a [f64; 3]>) -> bool {
+    let mut linked = [[false; 3]; 3];
+    for c in colors {
+        let sum: f64 = c.iter().sum();
+        if sum <= 0.0 {
+            continue;
+        }
+        for (j, k) in [(0, 1), (1, 2), (0, 2)] {
+            if c[j] / sum >= PAIR_SHARE && c[k] / sum >= PAIR_SHARE {
+                linked[j][k] = true;
+            }
+        }
+    }
+    let pairs = [linked[0][1], linked[1][2], linked[0][2]];
+    pairs.iter().filter(|&&p| p).count() >= 2
 }
 
 /// Whether palette `after` (under the estimated light) names every sample that `before` named
@@ -235,6 +263,25 @@ mod tests {
         let wb = estimate(&samples, &p).expect("enough bricks");
         assert!(!wb.matters(), "{wb:?}");
         assert_eq!(wb.bricks, 5);
+    }
+
+    #[test]
+    fn red_green_and_blue_bricks_alone_do_not_measure_the_red_gain() {
+        let p = palette();
+        let warm = [1.2, 1.0, 0.8];
+        let primaries: Vec<ColorSample> = ["red", "green", "blue", "red", "blue"]
+            .iter()
+            .map(|n| seen(&p, n, 0.8, warm))
+            .collect();
+        assert_eq!(estimate(&primaries, &p), None);
+        // A yellow links red to green, and the light is found.
+        let mut with_yellow = primaries.clone();
+        with_yellow.push(seen(&p, "yellow", 0.7, warm));
+        let wb = estimate(&with_yellow, &p).expect("red linked through yellow");
+        assert!(
+            wb.gains[0] > wb.gains[1] && wb.gains[1] > wb.gains[2],
+            "{wb:?}"
+        );
     }
 
     #[test]
