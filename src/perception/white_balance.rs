@@ -84,31 +84,28 @@ impl WhiteBalance {
 /// The light that fits `samples` of `palette`'s colours best, or `None` when they are too few
 /// or of too few colours to tell.
 pub fn estimate(samples: &[ColorSample], palette: &Palette) -> Option<WhiteBalance> {
-    let known: Vec<([f64; 3], [f64; 3])> = samples
+    // (class, observed, palette colour) of every sample that is evidence.
+    let known: Vec<(ColorClass, [f64; 3], [f64; 3])> = samples
         .iter()
         .filter(|s| s.is_evidence())
-        .filter_map(|s| Some((s.linear, palette.linear(s.class)?)))
+        .filter_map(|s| Some((s.class, s.linear, palette.linear(s.class)?)))
         .collect();
-    let first = fit(&known)?;
-    let kept: Vec<([f64; 3], [f64; 3])> = known
+    let first = fit(known
         .iter()
-        .copied()
-        .filter(|(o, c)| residual(o, c, &first) <= OUTLIER_DELTA_E)
+        .map(|(_, o, c)| (*o, *c))
+        .collect::<Vec<_>>()
+        .as_slice())?;
+    let kept: Vec<(ColorClass, [f64; 3], [f64; 3])> = known
+        .into_iter()
+        .filter(|(_, o, c)| residual(o, c, &first) <= OUTLIER_DELTA_E)
         .collect();
-    if !channels_linked(kept.iter().map(|(_, c)| c)) {
+    if !channels_linked(kept.iter().map(|(_, _, c)| c)) {
         return None;
     }
-    let gains = fit(&kept)?;
-    let classes = samples
-        .iter()
-        .filter(|s| s.is_evidence())
-        .filter(|s| {
-            palette
-                .linear(s.class)
-                .is_some_and(|c| residual(&s.linear, &c, &first) <= OUTLIER_DELTA_E)
-        })
-        .map(|s| s.class)
-        .collect::<std::collections::BTreeSet<_>>();
+    let pairs: Vec<([f64; 3], [f64; 3])> = kept.iter().map(|(_, o, c)| (*o, *c)).collect();
+    let gains = fit(&pairs)?;
+    let classes: std::collections::BTreeSet<ColorClass> =
+        kept.iter().map(|(class, _, _)| *class).collect();
     (kept.len() >= MIN_BRICKS && classes.len() >= MIN_COLORS).then_some(WhiteBalance {
         gains,
         bricks: kept.len(),
